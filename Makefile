@@ -1,0 +1,25 @@
+# flexjoint: the two commands are `make demo` and `make test`; each sets up what it needs first.
+SHELL := /bin/bash
+ROOT := $(abspath .)
+PYTEST_ARGS ?=
+ENV := source $(ROOT)/scripts/env.sh
+
+.PHONY: setup test demo report bench lint clean
+
+setup:
+	@bash scripts/setup.sh
+
+test: setup
+	@$(ENV) && cd $(ROOT) && python -m pytest $(PYTEST_ARGS)
+
+lint: setup
+	@$(ENV) && ruff check .
+
+demo: setup
+	@bash scripts/run_demo.sh
+
+bench: setup
+	@$(ENV) && python -m flexjoint_tools.bench
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log ros2_ws/.build-stamp results

@@ -1,0 +1,27 @@
+
+from setuptools import find_packages, setup
+
+package_name = "flexjoint_core"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    package_data={package_name: ["robots/*"]},
+    include_package_data=True,
+    install_requires=["setuptools", "numpy", "pyyaml"],
+    zip_safe=False,
+    maintainer="flexjoint developers",
+    maintainer_email="flexjoint@example.com",
+    description="ROS-free numerical core of flexjoint.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "flexjoint-sim = flexjoint_core.cli:main",
+        ],
+    },
+)

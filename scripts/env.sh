@@ -1,0 +1,12 @@
+# Source this file to use the built workspace: `source scripts/env.sh`.
+_fj_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
+  export AMENT_PREFIX_PATH="$_fj_root/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+fi
+# shellcheck disable=SC1091
+source "$_fj_root/.venv/bin/activate"
+set +u
+# shellcheck disable=SC1091
+source "$_fj_root/ros2_ws/install/setup.bash"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+unset _fj_root
