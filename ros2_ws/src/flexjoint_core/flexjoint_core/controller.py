@@ -1,0 +1,346 @@
+"""The controller step: implicit inverse dynamics of a constrained flexible-joint robot (section 3).
+
+One call of `ImplicitInverseDynamicsController.step` at sample k, in the paper's order:
+
+  1. y_k, y'_k from the measured theta_k, theta'_k                                  eqs (5a, 5b)
+  2. consistent rotor positions psi_k from the previous commands z_k, Gamma_k       eq (26)
+  3. contact force lambda_k fed back: measured, eq (28) with measured psi (rotor
+     encoder), or eq (28) with the consistent psi_k (then lambda_k = Gamma_k)       eq (28)
+  4. command acceleration z_{k+1} and command force Gamma_{k+1}                     eqs (21), (23)
+  5. theta'_{k+1} by functional iteration of the backward-Euler kinematics          eqs (18), (19), (29)
+  6. rotor rates psi'_{k+1}                                                         eq (27)
+  7. torque T_{k+1}, held by the plant over [t_k, t_{k+1}]                          eq (17)
+
+Backward Euler (eq 15) evaluates M, Q, E, P and their rates at theta_{k+1} = theta_k + h theta'_{k+1},
+theta'_{k+1}, t_{k+1}, which is why step 5 iterates.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from .command_generator import CommandGenerator, force_gains, motion_gains
+from .contact import contact_force
+from .exceptions import ConfigError, ConvergenceError
+from .gains import Gains
+from .robot_model import RobotModel
+from .surfaces import ConstraintModel, MapTerms, TaskModel
+from .trajectory import HybridTrajectory
+
+
+class ForceSource(str, Enum):
+    """Which contact force lambda_k eq (23) feeds back."""
+
+    MEASURED = "measured"  # the force sensor's value
+    ROTOR_ENCODER = "rotor_encoder"  # eq (28) with the measured rotor positions psi_k
+    CONSISTENT = "consistent"  # eq (28) with psi_k from eq (26): the paper's literal choice; equals Gamma_k
+
+    @classmethod
+    def parse(cls, value: str | ForceSource) -> ForceSource:
+        try:
+            return cls(value)
+        except ValueError:
+            raise ConfigError("force_source", value, " | ".join(s.value for s in cls)) from None
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Validated controller settings.
+
+    h_s: sample period [s]; tolerance: epsilon of eq (29) on |theta'^(i+1) - theta'^(i)| [rad/s];
+    max_iterations: cap of eq (29) (ConvergenceError beyond); torque_limit_nm: symmetric limit per joint
+    (inf: none); warm_start: start eq (29) from the previous solution instead of theta'_k (the paper's start).
+    """
+
+    h_s: float
+    gains: Gains
+    force_source: ForceSource = ForceSource.MEASURED
+    tolerance: float = 1e-10
+    max_iterations: int = 20
+    torque_limit_nm: tuple[float, ...] | None = None
+    warm_start: bool = False
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.h_s, (int, float)) and math.isfinite(self.h_s) and 0.0 < self.h_s <= 0.1):
+            raise ConfigError("h_s", self.h_s, "0 < h_s <= 0.1 s")
+        if not (math.isfinite(self.tolerance) and self.tolerance > 0.0):
+            raise ConfigError("tolerance", self.tolerance, "finite > 0")
+        if not (isinstance(self.max_iterations, int) and 1 <= self.max_iterations <= 1000):
+            raise ConfigError("max_iterations", self.max_iterations, "integer 1..1000")
+        object.__setattr__(self, "force_source", ForceSource.parse(self.force_source))
+        if self.torque_limit_nm is not None:
+            lim = tuple(float(v) for v in self.torque_limit_nm)
+            if any(not (v > 0.0) or math.isnan(v) for v in lim):
+                raise ConfigError("torque_limit_nm", self.torque_limit_nm, "values > 0 (inf: no limit)")
+            object.__setattr__(self, "torque_limit_nm", lim)
+
+
+@dataclass
+class StepResult:
+    """Output of one controller step (arrays are copies)."""
+
+    torque: np.ndarray  # T_{k+1} [N m]
+    y: np.ndarray  # y_k [m]
+    y_dot: np.ndarray  # y'_k [m/s]
+    y_desired: np.ndarray  # y^d(t_k) [m]
+    lambda_used: np.ndarray  # lambda_k fed back in eq (23) [N]
+    lambda_desired: np.ndarray  # lambda^d(t_k) [N]
+    z: np.ndarray  # z_{k+1} [m/s^2]
+    gamma: np.ndarray  # Gamma_{k+1} [N]
+    psi_consistent: np.ndarray  # psi_k of eq (26) [rad]
+    theta_dot_next: np.ndarray  # theta'_{k+1} of eq (29) [rad/s]
+    psi_dot_next: np.ndarray  # psi'_{k+1} of eq (27) [rad/s]
+    iterations: int
+    residual: float  # last |theta'^(i+1) - theta'^(i)| [rad/s]
+    saturated: bool = False
+    compute_time_s: float = 0.0
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+class ImplicitInverseDynamicsController:
+    """Hybrid force/motion controller of section 3 for n joints and m constraints.
+
+    Args:
+        model: the controller's robot model (may differ from the plant: model error).
+        constraint: g(x, t) = 0 with E, G (eq 3).
+        task: y = h(x, t) with P, H (eq 5); dim = n - m.
+        trajectory: desired y^d and lambda^d.
+        config: validated settings.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        constraint: ConstraintModel,
+        task: TaskModel,
+        trajectory: HybridTrajectory,
+        config: ControllerConfig,
+    ) -> None:
+        n, m = model.n, constraint.m
+        if task.dim != n - m:
+            raise ConfigError("task", task.dim, f"n - m = {n - m} motion coordinates")
+        if len(trajectory.motion) != n - m:
+            raise ConfigError("trajectory.motion", len(trajectory.motion), f"{n - m} channels")
+        if len(trajectory.force) != m:
+            raise ConfigError("trajectory.force", len(trajectory.force), f"{m} channels")
+        if config.gains.C.shape != (5, n - m) or config.gains.B.shape != (3, m):
+            raise ConfigError(
+                "gains", (config.gains.C.shape, config.gains.B.shape), f"C (5, {n - m}) and B (3, {m})"
+            )
+        if config.torque_limit_nm is not None and len(config.torque_limit_nm) not in (1, n):
+            raise ConfigError("torque_limit_nm", config.torque_limit_nm, f"1 or {n} values")
+        self.model, self.constraint, self.task, self.trajectory, self.config = (
+            model, constraint, task, trajectory, config
+        )
+        self.n, self.m = n, m
+        h = config.h_s
+        self._z_gen = CommandGenerator(motion_gains(config.gains.C), [p.boundaries for p in trajectory.motion], h)
+        self._g_gen = CommandGenerator(force_gains(config.gains.B), [p.boundaries for p in trajectory.force], h)
+        # configure-time buffers
+        self._g = MapTerms.empty(m, n)
+        self._y = MapTerms.empty(n - m, n)
+        self._R = np.zeros((n, n))  # [E; P], eq (24)
+        self._S = np.zeros(n)  # eq (24)
+        self._A = np.zeros((n, n))  # [E/h + E'; P/h + P'], eq (29)
+        self._b = np.zeros(n)
+        self._yd = np.zeros((5, n - m))
+        self._ld = np.zeros((3, m))
+        self._zeros_m = np.zeros(m)
+        self._K = model.K
+        self._D = model.D
+        self._Kh_D = model.K * h + model.D
+        self._limit = (
+            None
+            if config.torque_limit_nm is None
+            else np.broadcast_to(np.asarray(config.torque_limit_nm, dtype=float), (n,)).copy()
+        )
+        self._theta_dot_prev_solution: np.ndarray | None = None
+        self._reset_done = False
+        self.iteration_counts: dict[int, int] = {}
+
+    # ------------------------------------------------------------------ helpers
+    def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
+        kin = self.model.point_kinematics(theta, theta_dot)
+        self.constraint.evaluate(kin, t_s, self._g)
+        self.task.evaluate(kin, t_s, self._y)
+
+    def motion_coordinates(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> tuple:
+        """y, y' (eqs 5a, 5b) and |g| at a state, as copies."""
+        self._evaluate_maps(theta, theta_dot, t_s)
+        y = self._y
+        return y.value.copy(), y.jac @ theta_dot + y.rate, float(np.linalg.norm(self._g.value))
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self,
+        t_s: float,
+        theta: np.ndarray,
+        theta_dot: np.ndarray,
+        lambda_measured: np.ndarray,
+        y_ddot: np.ndarray | None = None,
+    ) -> None:
+        """(Re)start from a measured state: z starts at the measured acceleration y'' (0 at rest) and Gamma at
+        the measured force, both with zero rate, so the first torque continues the measured motion
+        (a bumpless start). Refuses a state where [E; P] is singular."""
+        self._evaluate_maps(theta, theta_dot, t_s)
+        R = self._R
+        R[: self.m] = self._g.jac
+        R[self.m :] = self._y.jac
+        cond = np.linalg.cond(R)
+        if not np.isfinite(cond) or cond > 1e10:
+            raise ConfigError("initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})")
+        z0 = np.zeros(self.n - self.m) if y_ddot is None else np.asarray(y_ddot, dtype=float)
+        self._z_gen.reset(t_s, z0)
+        self._g_gen.reset(t_s, np.asarray(lambda_measured, dtype=float))
+        self._theta_dot_prev_solution = None
+        self._reset_done = True
+
+    def step(
+        self,
+        k: int,
+        t_s: float,
+        theta: np.ndarray,
+        theta_dot: np.ndarray,
+        psi: np.ndarray,
+        psi_dot: np.ndarray,
+        lambda_measured: np.ndarray | None,
+    ) -> StepResult:
+        """Compute T_{k+1} from the measurements at sample k (time t_s = t_k).
+
+        psi is used only by the `rotor_encoder` force source, lambda_measured only by `measured`.
+        Raises ValueError on non-finite input and ConvergenceError if eq (29) does not converge.
+        """
+        if not self._reset_done:
+            raise RuntimeError("reset() must be called before step()")
+        wall0 = time.perf_counter()
+        cfg, model = self.config, self.model
+        h, m = cfg.h_s, self.m
+        src = cfg.force_source
+        if not math.isfinite(float(theta.sum() + theta_dot.sum() + psi_dot.sum())):
+            raise ValueError(f"non-finite measured state at step {k}")
+        if src is ForceSource.ROTOR_ENCODER and not math.isfinite(float(psi.sum())):
+            raise ValueError(f"non-finite rotor position at step {k}")
+        if src is ForceSource.MEASURED:
+            if lambda_measured is None or not math.isfinite(float(np.sum(lambda_measured))):
+                raise ValueError(f"measured force source needs a finite contact force at step {k}")
+
+        # 1. kinematics at the measured state, eqs (5a, 5b)
+        self._evaluate_maps(theta, theta_dot, t_s)
+        g, y = self._g, self._y
+        y_k = y.value.copy()
+        y_dot_k = y.jac @ theta_dot + y.rate
+        M = model.mass_matrix(theta)
+        Q = model.nonlinear_effects(theta, theta_dot)
+        t1 = time.perf_counter()
+
+        # 2. consistent rotor positions, eqs (24)-(26), with the previous commands z_k, Gamma_k
+        z_k = self._z_gen.u
+        gamma_k = self._g_gen.u
+        R, S = self._R, self._S
+        R[:m] = g.jac
+        R[m:] = y.jac
+        bias_g = g.jac_dot @ theta_dot + g.rate_dot  # E' theta' + G'
+        S[:m] = -bias_g
+        S[m:] = -(y.jac_dot @ theta_dot) - y.rate_dot + z_k
+        spring_damping = self._D * (theta_dot - psi_dot)
+        link_force = M @ np.linalg.solve(R, S) + Q + spring_damping + g.jac.T @ gamma_k
+        psi_k = theta + link_force / self._K
+
+        # 3. contact force fed back, eq (28) (sign as derived from eqs (1), (3b); see contact.py)
+        if src is ForceSource.MEASURED:
+            lam_k = np.asarray(lambda_measured, dtype=float).copy()
+        else:
+            psi_used = psi if src is ForceSource.ROTOR_ENCODER else psi_k
+            f = -(Q + spring_damping + self._K * (theta - psi_used))
+            lam_k = contact_force(M, g.jac, f, bias_g)
+        t2 = time.perf_counter()
+
+        # 4. command generators, eqs (21), (23)
+        yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
+        ld = self.trajectory.force_derivatives(t_s, out=self._ld)
+        e = yd[0] - y_k
+        e_dot = yd[1] - y_dot_k
+        e_ddot = yd[2] - z_k  # the model's y'' equals z_k
+        z_next = self._z_gen.step(t_s, e, e_dot, e_ddot, yd[2], yd[3]).copy()
+        e_f = ld[0] - lam_k
+        gamma_next = self._g_gen.step(t_s, e_f, self._zeros_m, self._zeros_m, ld[0], ld[1]).copy()
+        t3 = time.perf_counter()
+
+        # 5. functional iteration of eq (29) for theta'_{k+1}
+        t_next = t_s + h
+        A, b = self._A, self._b
+        if cfg.warm_start and self._theta_dot_prev_solution is not None:
+            v = self._theta_dot_prev_solution.copy()
+        else:
+            v = theta_dot.copy()
+        residual = math.inf
+        iterations = 0
+        for iterations in range(1, cfg.max_iterations + 1):
+            self._evaluate_maps(theta + h * v, v, t_next)
+            A[:m] = g.jac / h + g.jac_dot
+            A[m:] = y.jac / h + y.jac_dot
+            b[:m] = g.jac @ theta_dot / h - g.rate_dot
+            b[m:] = y.jac @ theta_dot / h - y.rate_dot + z_next
+            v_new = np.linalg.solve(A, b)
+            residual = float(np.linalg.norm(v_new - v))
+            v = v_new
+            if residual < cfg.tolerance:
+                break
+        else:
+            raise ConvergenceError(
+                step=k, iterations=cfg.max_iterations, residual=residual, tolerance=cfg.tolerance
+            )
+        self.iteration_counts[iterations] = self.iteration_counts.get(iterations, 0) + 1
+        self._theta_dot_prev_solution = v
+        t4 = time.perf_counter()
+
+        # 6. rotor rates, eq (27), with M, Q at theta_k + h theta'_{k+1}
+        theta_next = theta + h * v
+        M1 = model.mass_matrix(theta_next)
+        Q1 = model.nonlinear_effects(theta_next, v)
+        psi_dot_next = v + (M1 @ (v - theta_dot) / h + Q1 + g.jac.T @ gamma_next + self._K * (theta - psi_k)) / (
+            self._Kh_D
+        )
+
+        # 7. torque, eq (17)
+        torque = (
+            model.I_r * (psi_dot_next - psi_dot) / h
+            + model.D_r * psi_dot_next
+            - self._D * (v - psi_dot_next)
+            - self._K * (h * v + theta - h * psi_dot_next - psi_k)
+        )
+        saturated = False
+        if self._limit is not None:
+            clipped = np.clip(torque, -self._limit, self._limit)
+            saturated = bool(np.any(clipped != torque))
+            torque = clipped
+        t5 = time.perf_counter()
+        return StepResult(
+            torque=torque,
+            y=y_k,
+            y_dot=y_dot_k,
+            y_desired=yd[0].copy(),
+            lambda_used=lam_k,
+            lambda_desired=ld[0].copy(),
+            z=z_next,
+            gamma=gamma_next,
+            psi_consistent=psi_k,
+            theta_dot_next=v.copy(),
+            psi_dot_next=psi_dot_next,
+            iterations=iterations,
+            residual=residual,
+            saturated=saturated,
+            compute_time_s=t5 - wall0,
+            timings_s={
+                "dynamics": t1 - wall0,
+                "consistency_and_force": t2 - t1,
+                "command_generators": t3 - t2,
+                "iteration": t4 - t3,
+                "rotor_and_torque": t5 - t4,
+            },
+        )

@@ -1,0 +1,190 @@
+"""Every parameter of every node, declared once: name, default, unit, range, description.
+
+The ROS nodes declare their parameters from these tables (with ParameterDescriptor ranges), the in-process
+simulation reads the same tables, and `validate` turns a flat {name: value} dict into checked values with a
+one-line ConfigError naming the parameter and what is accepted.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .exceptions import ConfigError
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any  # its Python type is the parameter's type (bool, int, float, str, list[float], list[str])
+    description: str
+    lo: float | None = None  # inclusive range for numbers (each element of a list)
+    hi: float | None = None
+    lo_open: bool = False  # lo is exclusive
+    choices: tuple[str, ...] | None = None
+    read_only: bool = True
+    allow_nan: bool = False  # NaN means "derive it" (documented per parameter)
+
+    @property
+    def accepted(self) -> str:
+        if self.choices:
+            return " | ".join(self.choices)
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"<= {self.hi:g}")
+        kind = type(self.default).__name__ if not isinstance(self.default, list) else "list of numbers"
+        if isinstance(self.default, list) and self.default and isinstance(self.default[0], str):
+            kind = "list of strings"
+        return f"{kind} " + " and ".join(parts) if parts else kind
+
+
+def _p(*args: Any, **kw: Any) -> ParamSpec:
+    return ParamSpec(*args, **kw)
+
+
+# parameters every node reads (the robot, the surface, the sample period)
+COMMON = (
+    _p("h_s", 0.001, "sample period h [s]", lo=0.0, lo_open=True, hi=0.1),
+    _p("robot.urdf_path", "", "URDF of the robot; empty: the packaged 3R arm of the paper"),
+    _p("robot.flexibility_path", "", "joint flexibility YAML; empty: the packaged 3R values"),
+    _p("initial_pose_deg", [float("nan")], "initial link angles theta_0 [deg]; [nan]: from the flexibility YAML",
+       lo=-360.0, hi=360.0, allow_nan=True),
+    _p("constraint.type", "plane", "contact surface g(x, t) = 0", choices=("plane",)),
+    _p("constraint.normal", [1.0, 0.0, 0.0], "plane normal n (world frame), normalised", lo=-1e6, hi=1e6),
+    _p("constraint.offset_m", float("nan"), "plane offset d in n.x = d [m]; nan: through the initial end point",
+       lo=-1e3, hi=1e3, allow_nan=True),
+    _p("constraint.offset_rate_m_s", 0.0, "plane velocity along n [m/s] (a moving plane)", lo=-10.0, hi=10.0),
+)
+
+PLANT = COMMON + (
+    _p("duration_s", 1.0, "simulated time [s]", lo=0.0, lo_open=True, hi=3600.0),
+    _p("substeps", 4, "RK4 substeps per sample period", lo=1, hi=1000),
+    _p("mode", "lockstep", "lockstep: advance when the torque answering k arrives; realtime: every h of wall time",
+       choices=("lockstep", "realtime")),
+    _p("timeout_s", 2.0, "lockstep: wait this long for a torque, then hold the last one and count a miss",
+       lo=0.0, lo_open=True, hi=60.0),
+    _p("start_delay_s", 0.0, "wait before the first sample (lets subscribers connect) [s]", lo=0.0, hi=60.0),
+    _p("wait_for_subscribers", 0, "lockstep: wait until this many torque publishers are matched", lo=0, hi=16),
+)
+
+CONTROLLER = COMMON + (
+    _p("gains.alpha_rad_s", [50.0], "ITAE motion bandwidth alpha, one value or one per motion coordinate",
+       lo=0.0, lo_open=True, hi=1e5),
+    _p("gains.beta_rad_s", [600.0], "ITAE force bandwidth beta, one value or one per constraint",
+       lo=0.0, lo_open=True, hi=1e6),
+    _p("gains.integral", False, "integral terms C5, B3 (5th/3rd-order ITAE sets)"),
+    _p("gains.explicit_c", [float("nan")], "explicit C1..C5 (row-major, 5 x (n-m)); [nan]: ITAE from alpha",
+       lo=0.0, hi=1e25, allow_nan=True),
+    _p("gains.explicit_b", [float("nan")], "explicit B1..B3 (row-major, 3 x m); [nan]: ITAE from beta",
+       lo=0.0, hi=1e25, allow_nan=True),
+    _p("force_source", "measured", "contact force fed back in eq (23)",
+       choices=("measured", "rotor_encoder", "consistent")),
+    _p("tolerance", 1e-10, "epsilon of the functional iteration (29) [rad/s]", lo=0.0, lo_open=True, hi=1.0),
+    _p("max_iterations", 20, "iteration cap of (29); exceeding it is an error", lo=1, hi=1000),
+    _p("warm_start", False, "start (29) from the previous solution instead of theta'_k"),
+    _p("model_error.mass_scale", 1.0, "controller model: link masses and inertias times this",
+       lo=0.0, lo_open=True, hi=100.0),
+    _p("model_error.stiffness_scale", 1.0, "controller model: spring constants times this",
+       lo=0.0, lo_open=True, hi=100.0),
+    _p("model_error.rotor_inertia_scale", 1.0, "controller model: rotor inertias times this",
+       lo=0.0, lo_open=True, hi=100.0),
+    _p("torque_limit_nm", [float("inf")], "symmetric torque limit, one value or one per joint [N m]",
+       lo=0.0, lo_open=True),
+)
+
+TRAJECTORY = (
+    _p("trajectory.kind", "paper", "desired trajectory family", choices=("paper",)),
+    _p("trajectory.t1_s", 0.05, "force rise period T1 [s]", lo=0.0, lo_open=True, hi=100.0),
+    _p("trajectory.t_s", 0.5, "deployment motion period T [s]", lo=0.0, lo_open=True, hi=100.0),
+    _p("trajectory.t2_s", 0.05, "force return period T2 [s]", lo=0.0, lo_open=True, hi=100.0),
+    _p("trajectory.y_start_m", [0.66, 0.22], "desired y at t = 0 (the initial step) [m]", lo=-100.0, hi=100.0),
+    _p("trajectory.travel_m", [0.5, -0.5], "cycloidal travel of each y [m]", lo=-100.0, hi=100.0),
+    _p("trajectory.force_n", 50.0, "contact force plateau [N]", lo=-1e5, hi=1e5),
+    _p("h_s", 0.001, "sample period of /flexjoint/reference [s]", lo=0.0, lo_open=True, hi=0.1),
+    _p("duration_s", 1.0, "how long /flexjoint/reference is published [s]", lo=0.0, lo_open=True, hi=3600.0),
+)
+
+NODE_TABLES = {
+    "flexjoint_plant": PLANT,
+    "flexjoint_controller": CONTROLLER,
+    "flexjoint_trajectory": TRAJECTORY,
+}
+
+
+def _check_number(spec: ParamSpec, name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(name, v, spec.accepted)
+    v = float(v)
+    if math.isnan(v):
+        if spec.allow_nan:
+            return v
+        raise ConfigError(name, v, spec.accepted)
+    if spec.lo is not None and (v < spec.lo or (spec.lo_open and v == spec.lo)):
+        raise ConfigError(name, v, spec.accepted)
+    if spec.hi is not None and v > spec.hi:
+        raise ConfigError(name, v, spec.accepted)
+    return v
+
+
+def validate(table: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> dict[str, Any]:
+    """Defaults overlaid with `values`, each checked against its spec. Unknown names are refused."""
+    specs = {s.name: s for s in table}
+    unknown = sorted(set(values) - set(specs))
+    if unknown:
+        raise ConfigError(unknown[0], values[unknown[0]], "one of: " + ", ".join(sorted(specs)))
+    out: dict[str, Any] = {}
+    for name, spec in specs.items():
+        v = values.get(name, spec.default)
+        d = spec.default
+        if isinstance(d, bool):
+            if not isinstance(v, bool):
+                raise ConfigError(name, v, "true | false")
+        elif isinstance(d, int):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ConfigError(name, v, spec.accepted)
+            _check_number(spec, name, v)
+        elif isinstance(d, float):
+            v = _check_number(spec, name, v)
+        elif isinstance(d, str):
+            if not isinstance(v, str):
+                raise ConfigError(name, v, spec.accepted)
+            if spec.choices and v not in spec.choices:
+                raise ConfigError(name, v, spec.accepted)
+        elif isinstance(d, list):
+            if not isinstance(v, (list, tuple)) or len(v) == 0:
+                raise ConfigError(name, v, "non-empty " + spec.accepted)
+            v = [_check_number(spec, f"{name}[{i}]", x) for i, x in enumerate(v)]
+        out[name] = v
+    return out
+
+
+def load_scenario_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS 2 parameter file (`/**` and per-node `ros__parameters`) into {node: {param: value}}.
+
+    `/**` values apply to every node whose table declares them. Nothing ROS is imported.
+    """
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError("params_file", str(path), "an existing YAML file") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError("params_file", str(path), f"valid YAML ({exc.__class__.__name__})") from None
+    if not isinstance(doc, dict):
+        raise ConfigError("params_file", str(path), "a mapping of node names to ros__parameters")
+    common = (doc.get("/**") or {}).get("ros__parameters", {}) or {}
+    out: dict[str, dict[str, Any]] = {}
+    for node, table in NODE_TABLES.items():
+        names = {s.name for s in table}
+        own = (doc.get(node) or doc.get("/" + node) or {}).get("ros__parameters", {}) or {}
+        merged = {k: v for k, v in common.items() if k in names}
+        merged.update(own)
+        out[node] = merged
+    return out

@@ -1,0 +1,366 @@
+"""Rigid link dynamics and end-point kinematics of a flexible-joint robot, built with Pinocchio.
+
+A robot is described by a URDF (links, joints, inertias: the link side) and a flexibility YAML (per-joint
+transmission stiffness and damping, rotor inertia and damping, gear ratio, plus gravity, the end-effector
+frame and an initial pose). The model provides the terms of eqs (1)-(2) of the paper:
+
+    M(theta) theta_dd + Q(theta, theta_dot) + D (theta_dot - psi_dot) + K (theta - psi) + E^T lambda = 0   (1)
+    I psi_dd + D^r psi_dot - D (theta_dot - psi_dot) - K (theta - psi) = T                              (2)
+
+with Q = C(theta, theta_dot) theta_dot + G(theta) (Coriolis, centrifugal and gravity), I = diag(r_i^2 I_i^r)
+and D^r = diag(r_i^2 D_i^r) (rotor quantities reflected to the joint side, psi = rotor angle / r), and the
+end point x = phi(theta) with x_dot = J theta_dot and x_dd = J theta_dd + J_dot theta_dot.
+
+The Pinocchio model and data are built once in `load_robot`; the per-call methods only compute.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from flexjoint_core.exceptions import ConfigError
+
+__all__ = [
+    "PAPER_3R_FLEXIBILITY",
+    "PAPER_3R_URDF",
+    "JointFlexibility",
+    "PointKinematics",
+    "RobotModel",
+    "load_robot",
+    "paper_3r",
+]
+
+_ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
+PAPER_3R_URDF = _ROBOTS_DIR / "paper_3r.urdf"
+PAPER_3R_FLEXIBILITY = _ROBOTS_DIR / "paper_3r_flexibility.yaml"
+
+_REVOLUTE_JOINTS = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+
+# YAML keys of one joint entry -> (JointFlexibility attribute, strictly positive?)
+_JOINT_KEYS = {
+    "stiffness_n_m_per_rad": ("stiffness", True),
+    "damping_n_m_s_per_rad": ("damping", False),
+    "rotor_inertia_kg_m2": ("rotor_inertia", True),
+    "rotor_damping_n_m_s_per_rad": ("rotor_damping", False),
+    "gear_ratio": ("gear_ratio", True),
+}
+_TOP_KEYS = ("end_effector_frame", "initial_pose_deg", "gravity_m_s2", "joints")
+
+
+@dataclass(frozen=True)
+class JointFlexibility:
+    """Per-joint transmission and rotor parameters, in URDF joint order (model values, scales applied).
+
+    Attributes:
+        stiffness: k_i [N m/rad], transmission spring.
+        damping: d_i [N m s/rad], transmission structural damping (link side).
+        rotor_inertia: I_i^r [kg m^2], rotor inertia about its axis, motor side (not reflected).
+        rotor_damping: D_i^r [N m s/rad], rotor viscous damping, motor side (not reflected).
+        gear_ratio: r_i [-].
+    """
+
+    stiffness: np.ndarray
+    damping: np.ndarray
+    rotor_inertia: np.ndarray
+    rotor_damping: np.ndarray
+    gear_ratio: np.ndarray
+
+
+@dataclass(frozen=True)
+class PointKinematics:
+    """End point of the robot and its first-order kinematics, in the world frame.
+
+    Attributes:
+        x: (3,) end point position [m].
+        x_dot: (3,) end point velocity [m/s], J theta_dot.
+        J: (3, n) translational Jacobian of the end point [m/rad] (LOCAL_WORLD_ALIGNED rows 0:3).
+        J_dot: (3, n) its time derivative along theta_dot [m/(rad s)]; x_dd = J theta_dd + J_dot theta_dot.
+    """
+
+    x: np.ndarray
+    x_dot: np.ndarray
+    J: np.ndarray
+    J_dot: np.ndarray
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+class RobotModel:
+    """Link-side rigid dynamics (Pinocchio) plus the joint flexibility of eqs (1)-(2).
+
+    Build it with `load_robot` or `paper_3r`. Attributes:
+        n: number of joints.
+        joint_names: URDF joint names in model order (the order of every joint vector).
+        K, D: (n,) diagonals of the stiffness [N m/rad] and transmission damping [N m s/rad] matrices.
+        I_r, D_r: (n,) reflected rotor inertia r^2 I^r [kg m^2] and damping r^2 D^r [N m s/rad].
+        flexibility: the per-joint parameters these were computed from (scales applied).
+        end_effector_frame: name of the frame whose origin is the end point.
+        initial_pose: (n,) theta_0 [rad] from the YAML, or None.
+        gravity_m_s2: (3,) gravity vector in the world frame [m/s^2].
+        pin_model, pin_data: the Pinocchio model and its data (shared by all methods; not thread safe).
+
+    The arrays returned by the per-call methods are fresh unless stated; treat them as read-only.
+    """
+
+    def __init__(
+        self,
+        pin_model: pin.Model,
+        flexibility: JointFlexibility,
+        end_effector_frame: str,
+        *,
+        initial_pose: np.ndarray | None = None,
+    ) -> None:
+        self.pin_model = pin_model
+        self.pin_data = pin_model.createData()
+        self.n = int(pin_model.nv)
+        self.joint_names: tuple[str, ...] = tuple(pin_model.names[1:])
+        self.flexibility = flexibility
+        self.end_effector_frame = end_effector_frame
+        self.initial_pose = None if initial_pose is None else _readonly(initial_pose)
+        self.gravity_m_s2 = _readonly(pin_model.gravity.linear)
+        r2 = flexibility.gear_ratio**2
+        self.K = _readonly(flexibility.stiffness)
+        self.D = _readonly(flexibility.damping)
+        self.I_r = _readonly(r2 * flexibility.rotor_inertia)
+        self.D_r = _readonly(r2 * flexibility.rotor_damping)
+        self._frame_id = pin_model.getFrameId(end_effector_frame)
+        self._lower = np.tril_indices(self.n, -1)
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    # -- dynamics ---------------------------------------------------------------------------------------
+    def mass_matrix(self, theta: np.ndarray) -> np.ndarray:
+        """M(theta) (n, n) [kg m^2], symmetric (the CRBA upper triangle mirrored)."""
+        M = pin.crba(self.pin_model, self.pin_data, theta)  # a copy of data.M
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def nonlinear_effects(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """Q(theta, theta_dot) = C theta_dot + G(theta) (n,) [N m] of eq (1) (RNEA at zero acceleration)."""
+        return pin.nonLinearEffects(self.pin_model, self.pin_data, theta, theta_dot)
+
+    def gravity(self, theta: np.ndarray) -> np.ndarray:
+        """G(theta) (n,) [N m]: joint torques that hold the links against gravity (dU/dtheta)."""
+        return pin.computeGeneralizedGravity(self.pin_model, self.pin_data, theta)
+
+    # -- kinematics -------------------------------------------------------------------------------------
+    def point_kinematics(self, theta: np.ndarray, theta_dot: np.ndarray) -> PointKinematics:
+        """End point x = phi(theta), x_dot, J and J_dot, all in the world frame (see PointKinematics)."""
+        model, data, fid = self.pin_model, self.pin_data, self._frame_id
+        # forward kinematics with velocities, joint Jacobians data.J and their time variation data.dJ
+        pin.computeJointJacobiansTimeVariation(model, data, theta, theta_dot)
+        pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, self._lwa)[:3]
+        J_dot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[:3]
+        x = data.oMf[fid].translation.copy()  # the attribute is a view into data
+        return PointKinematics(x, J @ theta_dot, J, J_dot)
+
+    def end_point(self, theta: np.ndarray) -> np.ndarray:
+        """x = phi(theta) (3,) [m] only (cheaper than point_kinematics)."""
+        pin.forwardKinematics(self.pin_model, self.pin_data, theta)
+        return pin.updateFramePlacement(self.pin_model, self.pin_data, self._frame_id).translation.copy()
+
+    # -- energies ---------------------------------------------------------------------------------------
+    def kinetic_energy(self, theta: np.ndarray, theta_dot: np.ndarray) -> float:
+        """Link kinetic energy 1/2 theta_dot^T M(theta) theta_dot [J] (rotors not included)."""
+        M = self.mass_matrix(theta)
+        return 0.5 * float(theta_dot @ M @ theta_dot)
+
+    def potential_energy(self, theta: np.ndarray) -> float:
+        """Gravity potential energy of the links [J], zero for masses at the world origin height."""
+        return float(pin.computePotentialEnergy(self.pin_model, self.pin_data, theta))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# loading and validation
+
+
+class _YamlLoader(yaml.SafeLoader):
+    """SafeLoader that also reads exponent floats without a dot (``5e-5``) as floats (YAML 1.2)."""
+
+
+_YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _number(field: str, value: object, *, positive: bool = False, nonnegative: bool = False) -> float:
+    accepted = "a finite number" + (" > 0" if positive else " >= 0" if nonnegative else "")
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(field, value, accepted)
+    x = float(value)
+    if not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0):
+        raise ConfigError(field, value, accepted)
+    return x
+
+
+def _vector(field: str, value: object, length: int) -> np.ndarray:
+    accepted = f"a list of {length} finite numbers"
+    if not isinstance(value, list | tuple | np.ndarray) or len(value) != length:
+        raise ConfigError(field, value, accepted)
+    return np.array([_number(f"{field}[{i}]", v) for i, v in enumerate(value)])
+
+
+def _load_urdf(urdf_path: str | os.PathLike) -> pin.Model:
+    path = Path(urdf_path)
+    if not path.is_file():
+        raise ConfigError("urdf_path", str(urdf_path), "an existing URDF file")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as exc:
+        raise ConfigError("urdf_path", str(urdf_path), f"a well-formed URDF ({exc})") from None
+    if model.njoints < 2:
+        raise ConfigError("urdf_path", str(urdf_path), "a URDF with at least one movable joint")
+    for name, joint in zip(model.names[1:], model.joints[1:], strict=True):
+        kind = joint.shortname()
+        if kind not in _REVOLUTE_JOINTS or joint.nq != 1 or joint.nv != 1:
+            raise ConfigError(
+                f"urdf.joints.{name}", kind, "revolute 1-DoF joints only (URDF type revolute)"
+            )
+    return model
+
+
+def _load_yaml(path_like: str | os.PathLike) -> dict:
+    path = Path(path_like)
+    if not path.is_file():
+        raise ConfigError("flexibility_yaml_path", str(path_like), "an existing YAML file")
+    try:
+        doc = yaml.load(path.read_text(encoding="utf-8"), Loader=_YamlLoader)  # noqa: S506 (SafeLoader)
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        detail = " ".join(str(exc).split())
+        raise ConfigError("flexibility_yaml_path", str(path_like), f"valid YAML ({detail})") from None
+    if not isinstance(doc, dict):
+        raise ConfigError("flexibility_yaml_path", str(path_like), "a YAML mapping with keys " + ", ".join(_TOP_KEYS))
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise ConfigError(str(key), doc[key], "top-level keys " + ", ".join(_TOP_KEYS))
+    return doc
+
+
+def _flexibility(doc: dict, joint_names: tuple[str, ...]) -> JointFlexibility:
+    joints = doc.get("joints")
+    names = ", ".join(joint_names)
+    if not isinstance(joints, dict):
+        raise ConfigError("joints", joints, f"a mapping from URDF joint name ({names}) to its parameters")
+    for name in joints:
+        if name not in joint_names:
+            raise ConfigError(f"joints.{name}", joints[name], f"entries for the URDF joints {names} only")
+    values: dict[str, list[float]] = {attr: [] for attr, _ in _JOINT_KEYS.values()}
+    for name in joint_names:
+        entry = joints.get(name)
+        if not isinstance(entry, dict):
+            raise ConfigError(
+                f"joints.{name}", entry, "a mapping with keys " + ", ".join(_JOINT_KEYS) + " for every URDF joint"
+            )
+        for key in entry:
+            if key not in _JOINT_KEYS:
+                raise ConfigError(f"joints.{name}.{key}", entry[key], "keys " + ", ".join(_JOINT_KEYS))
+        for key, (attr, positive) in _JOINT_KEYS.items():
+            field = f"joints.{name}.{key}"
+            if key not in entry:
+                raise ConfigError(field, None, "a finite number" + (" > 0" if positive else " >= 0"))
+            values[attr].append(_number(field, entry[key], positive=positive, nonnegative=not positive))
+    return JointFlexibility(**{attr: np.array(v) for attr, v in values.items()})
+
+
+def load_robot(
+    urdf_path: str | os.PathLike,
+    flexibility_yaml_path: str | os.PathLike,
+    *,
+    end_effector_frame: str | None = None,
+    mass_scale: float = 1.0,
+    stiffness_scale: float = 1.0,
+    rotor_inertia_scale: float = 1.0,
+) -> RobotModel:
+    """Build a RobotModel from a URDF (link side) and a flexibility YAML (schema: robots/*.yaml).
+
+    Args:
+        urdf_path: URDF file; every movable joint must be a 1-DoF revolute joint.
+        flexibility_yaml_path: flexibility YAML with one entry per URDF joint, gravity and optionally
+            end_effector_frame and initial_pose_deg.
+        end_effector_frame: frame whose origin is the end point; None takes the YAML's end_effector_frame.
+        mass_scale: factor (> 0) on every link's mass and rotational inertia (model error studies).
+        stiffness_scale: factor (> 0) on every k_i.
+        rotor_inertia_scale: factor (> 0) on every I_i^r.
+
+    Raises:
+        ConfigError: naming the offending field for any missing, malformed or out-of-range input.
+    """
+    scales = {
+        "mass_scale": _number("mass_scale", mass_scale, positive=True),
+        "stiffness_scale": _number("stiffness_scale", stiffness_scale, positive=True),
+        "rotor_inertia_scale": _number("rotor_inertia_scale", rotor_inertia_scale, positive=True),
+    }
+    model = _load_urdf(urdf_path)
+    doc = _load_yaml(flexibility_yaml_path)
+    joint_names = tuple(model.names[1:])
+    n = model.nv
+    flex = _flexibility(doc, joint_names)
+    flex = JointFlexibility(
+        stiffness=flex.stiffness * scales["stiffness_scale"],
+        damping=flex.damping,
+        rotor_inertia=flex.rotor_inertia * scales["rotor_inertia_scale"],
+        rotor_damping=flex.rotor_damping,
+        gear_ratio=flex.gear_ratio,
+    )
+
+    if "gravity_m_s2" not in doc:
+        raise ConfigError("gravity_m_s2", None, "a list of 3 finite numbers (world gravity [m/s^2])")
+    model.gravity.linear = _vector("gravity_m_s2", doc["gravity_m_s2"], 3)
+
+    initial_pose = None
+    if doc.get("initial_pose_deg") is not None:
+        initial_pose = np.deg2rad(_vector("initial_pose_deg", doc["initial_pose_deg"], n))
+
+    frame = end_effector_frame if end_effector_frame is not None else doc.get("end_effector_frame")
+    frames = [f.name for f in model.frames]
+    if not isinstance(frame, str) or not model.existFrame(frame):
+        field = "end_effector_frame"
+        raise ConfigError(field, frame, "one of the URDF frames " + ", ".join(frames))
+
+    s = scales["mass_scale"]
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        lever = np.array(inertia.lever)
+        rot = np.array(inertia.inertia)
+        if not (math.isfinite(inertia.mass) and np.isfinite(lever).all() and np.isfinite(rot).all()):
+            raise ConfigError(f"urdf.links_of.{model.names[i]}.inertial", inertia.mass, "finite inertials")
+        if s != 1.0:
+            model.inertias[i] = pin.Inertia(inertia.mass * s, lever, rot * s)
+
+    robot = RobotModel(model, flex, frame, initial_pose=initial_pose)
+    if initial_pose is not None:
+        eigenvalues = np.linalg.eigvalsh(robot.mass_matrix(initial_pose))
+        if not eigenvalues[0] > 0.0:
+            raise ConfigError(
+                "urdf inertials", float(eigenvalues[0]), "a positive definite M(theta) at initial_pose_deg"
+            )
+    return robot
+
+
+def paper_3r(**scales: float) -> RobotModel:
+    """The packaged 3R spatial arm of section 4 (gravity -y, end point A, theta_0 = (-30, 120, -150) deg).
+
+    Keyword arguments are load_robot's scales: mass_scale, stiffness_scale, rotor_inertia_scale.
+    """
+    return load_robot(PAPER_3R_URDF, PAPER_3R_FLEXIBILITY, **scales)

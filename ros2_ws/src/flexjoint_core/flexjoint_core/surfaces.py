@@ -1,0 +1,238 @@
+"""Constraint surfaces g(x, t) = 0 (eq 3) and task coordinates y = h(x, t) (eq 5) of the end point.
+
+Each map c(x, t) of the end point x = phi(theta) is returned with the terms the dynamics need:
+
+    c_dot  = A theta_dot + a                                   (eq 3b: A = E, a = G; eq 5b: A = P, a = H)
+    c_ddot = A theta_dd + A_dot theta_dot + a_dot
+
+With c_x = dc/dx and c_t = dc/dt (explicit time dependence): A = c_x J, a = c_t,
+A_dot = (d/dt c_x) J + c_x J_dot and a_dot = d/dt c_t (total derivatives along the motion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from flexjoint_core.exceptions import ConfigError
+
+if TYPE_CHECKING:
+    from flexjoint_core.robot_model import PointKinematics, RobotModel
+
+__all__ = [
+    "ConstraintModel",
+    "MapTerms",
+    "PlaneConstraint",
+    "PlaneCoordinatesTask",
+    "SphereConstraint",
+    "TaskModel",
+    "paper_plane_task",
+]
+
+
+@dataclass
+class MapTerms:
+    """Value and rate terms of a map c(theta, t) with rows = dim of c and n joints.
+
+    c_dot = jac theta_dot + rate;  c_ddot = jac theta_dd + jac_dot theta_dot + rate_dot.
+
+    Attributes:
+        value: (rows,) c, i.e. g [m] or y [m].
+        jac: (rows, n) E or P.
+        rate: (rows,) G or H, the explicit time dependence.
+        jac_dot: (rows, n) E_dot or P_dot.
+        rate_dot: (rows,) G_dot or H_dot.
+    """
+
+    value: np.ndarray
+    jac: np.ndarray
+    rate: np.ndarray
+    jac_dot: np.ndarray
+    rate_dot: np.ndarray
+
+    @classmethod
+    def zeros(cls, rows: int, n: int) -> MapTerms:
+        """Preallocated terms for a map of `rows` components on n joints."""
+        return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros(rows), np.zeros((rows, n)), np.zeros(rows))
+
+
+class ConstraintModel(Protocol):
+    """Holonomic constraints g(x, t) = 0 of the end point (eq 3a); m rows."""
+
+    m: int
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        """Fill `out` (allocated when None) with g, E, G, E_dot, G_dot at the end point state and time t [s]."""
+        ...
+
+
+class TaskModel(Protocol):
+    """Independent end-point coordinates along the surface y = h(x, t) (eq 5a); dim = n - m rows."""
+
+    dim: int
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        """Fill `out` (allocated when None) with y, P, H, P_dot, H_dot at the end point state and time t [s]."""
+        ...
+
+
+def _point(field: str, value: object) -> np.ndarray:
+    try:
+        p = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(field, value, "3 finite numbers") from None
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise ConfigError(field, value, "3 finite numbers")
+    return p
+
+
+def _finite(field: str, value: object, *, positive: bool = False) -> float:
+    accepted = "a finite number" + (" > 0" if positive else "")
+    if isinstance(value, bool):
+        raise ConfigError(field, value, accepted)
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(field, value, accepted) from None
+    if not math.isfinite(x) or (positive and x <= 0.0):
+        raise ConfigError(field, value, accepted)
+    return x
+
+
+def _ensure(out: MapTerms | None, rows: int, n: int) -> MapTerms:
+    if out is None or out.jac.shape != (rows, n):
+        return MapTerms.zeros(rows, n)
+    return out
+
+
+class PlaneConstraint:
+    """Plane n . x = offset + offset_rate t through which the end point must move (m = 1).
+
+    g = n . x - (offset_m + offset_rate_m_s t);  E = n^T J;  G = -offset_rate;  E_dot = n^T J_dot;  G_dot = 0.
+    With F^c = E^T lambda on the left of eq (1), the surface pushes the end point with the force -n lambda [N].
+
+    Args:
+        normal: unit normal n (3,), world frame; refused unless |n| = 1 within 1e-9.
+        offset_m: plane offset d [m] at t = 0.
+        offset_rate_m_s: constant rate of the offset [m/s] (a plane translating along n).
+    """
+
+    m = 1
+
+    def __init__(self, normal, offset_m: float, offset_rate_m_s: float = 0.0) -> None:
+        n = _point("normal", normal)
+        if abs(float(np.linalg.norm(n)) - 1.0) > 1e-9:
+            raise ConfigError("normal", normal, "a unit vector (|n| = 1 within 1e-9)")
+        n.setflags(write=False)
+        self.normal = n
+        self.offset_m = _finite("offset_m", offset_m)
+        self.offset_rate_m_s = _finite("offset_rate_m_s", offset_rate_m_s)
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        out = _ensure(out, 1, kin.J.shape[1])
+        nrm = self.normal
+        out.value[0] = nrm @ kin.x - (self.offset_m + self.offset_rate_m_s * t)
+        np.dot(nrm, kin.J, out=out.jac[0])
+        out.rate[0] = -self.offset_rate_m_s
+        np.dot(nrm, kin.J_dot, out=out.jac_dot[0])
+        out.rate_dot[0] = 0.0
+        return out
+
+
+class SphereConstraint:
+    """Sphere |x - c| = radius on which the end point must stay (m = 1).
+
+    g = |x - c| - R;  with rho = |x - c| and u = (x - c) / rho:  E = u^T J;  G = 0;
+    E_dot = u_dot^T J + u^T J_dot with u_dot = (I - u u^T) x_dot / rho;  G_dot = 0.
+    g > 0 outside; the surface pushes the end point with -u lambda [N].
+
+    Args:
+        center_m: centre c (3,) [m], world frame.
+        radius_m: radius R > 0 [m].
+    """
+
+    m = 1
+
+    def __init__(self, center_m, radius_m: float) -> None:
+        c = _point("center_m", center_m)
+        c.setflags(write=False)
+        self.center_m = c
+        self.radius_m = _finite("radius_m", radius_m, positive=True)
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        out = _ensure(out, 1, kin.J.shape[1])
+        r = kin.x - self.center_m
+        rho = math.sqrt(float(r @ r))
+        if not rho > 1e-12 * self.radius_m:
+            raise ValueError(f"SphereConstraint: end point at the centre {self.center_m}; the normal is undefined")
+        u = r / rho
+        u_dot = (kin.x_dot - u * float(u @ kin.x_dot)) / rho
+        out.value[0] = rho - self.radius_m
+        np.dot(u, kin.J, out=out.jac[0])
+        out.rate[0] = 0.0
+        out.jac_dot[0] = u_dot @ kin.J + u @ kin.J_dot
+        out.rate_dot[0] = 0.0
+        return out
+
+
+class PlaneCoordinatesTask:
+    """Task coordinates y = basis^T x: the end point's coordinates along orthonormal world directions.
+
+    P = basis^T J;  H = 0;  P_dot = basis^T J_dot;  H_dot = 0.
+
+    Args:
+        basis: (3, k) matrix with orthonormal columns (within 1e-9), k = n - m.
+    """
+
+    def __init__(self, basis) -> None:
+        try:
+            b = np.array(basis, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError("basis", basis, "a (3, k) matrix with orthonormal columns") from None
+        if b.ndim != 2 or b.shape[0] != 3 or not 1 <= b.shape[1] <= 3 or not np.isfinite(b).all():
+            raise ConfigError("basis", basis, "a (3, k) matrix, 1 <= k <= 3, of finite numbers")
+        if np.abs(b.T @ b - np.eye(b.shape[1])).max() > 1e-9:
+            raise ConfigError("basis", basis, "orthonormal columns (basis^T basis = I within 1e-9)")
+        self.basis_t = np.ascontiguousarray(b.T)  # (k, 3)
+        self.basis_t.setflags(write=False)
+        self.dim = b.shape[1]
+
+    @property
+    def basis(self) -> np.ndarray:
+        """(3, k) orthonormal directions."""
+        return self.basis_t.T
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        out = _ensure(out, self.dim, kin.J.shape[1])
+        bt = self.basis_t
+        np.dot(bt, kin.x, out=out.value)
+        np.dot(bt, kin.J, out=out.jac)
+        out.rate[:] = 0.0
+        np.dot(bt, kin.J_dot, out=out.jac_dot)
+        out.rate_dot[:] = 0.0
+        return out
+
+
+def paper_plane_task(
+    robot: RobotModel, theta0: np.ndarray | None = None
+) -> tuple[PlaneConstraint, PlaneCoordinatesTask]:
+    """The constraint and task of section 4: plane x1 = x1_0 through the end point at theta0, y = (x2, x3).
+
+    Args:
+        robot: the robot (normally `paper_3r()`).
+        theta0: (n,) pose [rad] the plane passes through; None uses robot.initial_pose.
+    """
+    if theta0 is None:
+        theta0 = robot.initial_pose
+        if theta0 is None:
+            raise ConfigError("theta0", None, "a pose (the robot's YAML has no initial_pose_deg)")
+    theta0 = np.asarray(theta0, dtype=float)
+    if theta0.shape != (robot.n,) or not np.isfinite(theta0).all():
+        raise ConfigError("theta0", theta0, f"{robot.n} finite joint angles [rad]")
+    x0 = robot.end_point(theta0)
+    constraint = PlaneConstraint((1.0, 0.0, 0.0), float(x0[0]))
+    task = PlaneCoordinatesTask([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    return constraint, task

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>flexjoint_tools</name>
+  <version>0.1.0</version>
+  <description>Tools of flexjoint: a recorder writing rosbag2-compatible MCAP bags without rosbag2, and a bag reader.</description>
+  <maintainer email="flexjoint@example.com">flexjoint developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- mcap and mcap-ros2-support have no rosdep keys: they come from pip (requirements/python.txt). -->
+
+  <test_depend>flexjoint_msgs</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>std_msgs</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
