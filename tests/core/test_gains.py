@@ -61,7 +61,9 @@ def test_itae_poles_are_stable_and_scale_with_the_natural_frequency(integral, al
     assert np.prod(np.abs(poles.force[0])) ** (1 / order_f) == pytest.approx(beta, rel=1e-9)
     # ITAE polynomials are normalised: the poles at alpha are alpha times those at 1
     unit = closed_loop_poles(Gains.itae(1.0, 1.0, integral))
-    assert np.sort_complex(poles.motion[0]) == pytest.approx(alpha * np.sort_complex(unit.motion[0]), rel=1e-7)
+    assert np.sort_complex(poles.motion[0]) == pytest.approx(
+        alpha * np.sort_complex(unit.motion[0]), rel=1e-7
+    )
 
 
 def test_itae_4_natural_frequency_at_alpha_50_is_50():
@@ -131,7 +133,11 @@ def test_invalid_explicit_gains_are_refused():
     with pytest.raises(ConfigError, match="shape"):
         Gains.explicit([[10.0], [35.0], [50.0]], [[3.0], [2.0]])
     with pytest.raises(ConfigError, match="B3"):
-        Gains(C=np.zeros((5, 1)) + [[10.0], [35.0], [50.0], [24.0], [0.0]], B=[[3.0], [2.0], [1.0]], integral=False)
+        Gains(
+            C=np.zeros((5, 1)) + [[10.0], [35.0], [50.0], [24.0], [0.0]],
+            B=[[3.0], [2.0], [1.0]],
+            integral=False,
+        )
 
 
 def test_gains_are_read_only():

@@ -340,12 +340,13 @@ def test_dict_round_trip_through_yaml(paper):
         "start_time_s": 0.05,
         "duration_s": 0.5,
         "start_value": 0.66,
-        "end_value": 1.16,
+        "end_value": pytest.approx(1.16, abs=1e-15),
     }
+    assert d["force"][0]["segments"][3]["duration_s"] == math.inf
     back = trajectory_from_dict(yaml.safe_load(yaml.safe_dump(d)))
     assert trajectory_to_dict(back) == d
     assert back.motion_names == paper.motion_names and back.force_names == paper.force_names
-    for a, b in zip(back.motion + back.force, paper.motion + paper.force):
+    for a, b in zip(back.motion + back.force, paper.motion + paper.force, strict=True):
         assert a.segments == b.segments
     for t in (0.0, 0.03, 0.3, 0.58, 2.0):
         assert np.array_equal(back.motion_derivatives(t), paper.motion_derivatives(t))
@@ -360,11 +361,18 @@ def test_dict_errors_name_the_key_path(paper):
             trajectory_from_dict(d)
         return err.value.field
 
-    assert broken(lambda d: d["motion"][1]["segments"][2].update(kind="quintic")) == "motion[1].segments[2].kind"
-    assert broken(lambda d: d["force"][0]["segments"][1].pop("duration_s")) == "force[0].segments[1].duration_s"
+    assert (
+        broken(lambda d: d["motion"][1]["segments"][2].update(kind="quintic")) == "motion[1].segments[2].kind"
+    )
+    assert (
+        broken(lambda d: d["force"][0]["segments"][1].pop("duration_s")) == "force[0].segments[1].duration_s"
+    )
     assert broken(lambda d: d.pop("force")) == "force"
     assert broken(lambda d: d["motion"][0].pop("name")) == "motion[0].name"
-    assert broken(lambda d: d["motion"][0]["segments"][0].update(durations=1.0)) == "motion[0].segments[0].durations"
+    assert (
+        broken(lambda d: d["motion"][0]["segments"][0].update(durations=1.0))
+        == "motion[0].segments[0].durations"
+    )
     assert broken(lambda d: d["motion"][0]["segments"][1].update(duration_s=-1.0)) == (
         "motion[0].segments[1].duration_s"
     )

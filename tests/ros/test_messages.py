@@ -61,10 +61,14 @@ def sample_messages():
                 _segment(TrajectorySegment.KIND_CONSTANT, 0.55, math.inf, 1.16, 1.16),
             ],
         ),
-        TrajectoryChannel(name="y2", segments=[_segment(TrajectorySegment.KIND_CONSTANT, 0.0, 1.0, 0.22, 0.22)]),
+        TrajectoryChannel(
+            name="y2", segments=[_segment(TrajectorySegment.KIND_CONSTANT, 0.0, 1.0, 0.22, 0.22)]
+        ),
     ]
     traj.force = [
-        TrajectoryChannel(name="lambda", segments=[_segment(TrajectorySegment.KIND_CYCLOIDAL, 0.0, 0.05, 0.0, 50.0)])
+        TrajectoryChannel(
+            name="lambda", segments=[_segment(TrajectorySegment.KIND_CYCLOIDAL, 0.0, 0.05, 0.0, 50.0)]
+        )
     ]
 
     ref = HybridReference()
@@ -136,16 +140,17 @@ def test_two_nodes_exchange_every_custom_type():
     try:
         pub_node = rclpy.create_node("fj_test_pub")
         sub_node = rclpy.create_node("fj_test_sub")
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
         sent = sample_messages()
         received: dict[str, object] = {}
         pubs = []
         for msg in sent:
             topic = f"/fj_test/{type(msg).__name__}"
             pubs.append(pub_node.create_publisher(type(msg), topic, qos))
-            sub_node.create_subscription(
-                type(msg), topic, lambda m, name=type(msg).__name__: received.__setitem__(name, m), qos
-            )
+            name = type(msg).__name__
+            sub_node.create_subscription(type(msg), topic, lambda m, name=name: received.__setitem__(name, m), qos)
         executor = SingleThreadedExecutor()
         executor.add_node(pub_node)
         executor.add_node(sub_node)

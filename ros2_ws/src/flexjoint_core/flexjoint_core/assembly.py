@@ -47,7 +47,9 @@ def _flexibility_doc(path: Path) -> dict[str, Any]:
     return doc
 
 
-def build_robot(params: dict[str, Any], *, mass_scale=1.0, stiffness_scale=1.0, rotor_inertia_scale=1.0) -> RobotModel:
+def build_robot(
+    params: dict[str, Any], *, mass_scale=1.0, stiffness_scale=1.0, rotor_inertia_scale=1.0
+) -> RobotModel:
     urdf, flex = robot_files(params)
     frame = _flexibility_doc(flex).get("end_effector_frame", "end_effector")
     return load_robot(
@@ -67,7 +69,9 @@ def initial_pose(params: dict[str, Any], robot: RobotModel) -> np.ndarray:
         _, flex = robot_files(params)
         deg = _flexibility_doc(flex).get("initial_pose_deg")
         if deg is None:
-            raise ConfigError("initial_pose_deg", "[nan]", f"{robot.n} angles (the flexibility YAML has none)")
+            raise ConfigError(
+                "initial_pose_deg", "[nan]", f"{robot.n} angles (the flexibility YAML has none)"
+            )
     deg = np.asarray(deg, dtype=float)
     if deg.shape != (robot.n,) or not np.all(np.isfinite(deg)):
         raise ConfigError("initial_pose_deg", deg.tolist(), f"{robot.n} finite angles [deg], one per joint")
@@ -84,7 +88,9 @@ def build_surface(params: dict[str, Any], robot: RobotModel, theta0: np.ndarray)
     kin0 = robot.point_kinematics(theta0, np.zeros(robot.n))
     x0 = kin0.x.copy()
     if robot.n != 3:
-        raise ConfigError("robot.urdf_path", robot.n, "3 joints (a point contact on a plane: x is the end point)")
+        raise ConfigError(
+            "robot.urdf_path", robot.n, "3 joints (a point contact on a plane: x is the end point)"
+        )
     normal = np.asarray(params["constraint.normal"], dtype=float)
     if normal.shape != (3,) or not np.linalg.norm(normal) > 0:
         raise ConfigError("constraint.normal", normal.tolist(), "3 numbers, not all zero")

@@ -1,7 +1,7 @@
 """`flexjoint-sim`: run a named scenario in process (no ROS) and save its time histories.
 
-    flexjoint-sim ideal --out results/sim/ideal.npz
-    flexjoint-sim config/model_error.yaml --set flexjoint_controller.gains.integral=true
+flexjoint-sim ideal --out results/sim/ideal.npz
+flexjoint-sim config/model_error.yaml --set flexjoint_controller.gains.integral=true
 """
 
 from __future__ import annotations
@@ -31,7 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="flexjoint-sim", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", help=f"one of {', '.join(scenario_names())}, or a parameter file")
     ap.add_argument("--out", help="output .npz (default results/sim/<scenario>.npz)")
-    ap.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="override a parameter")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="override a parameter"
+    )
     args = ap.parse_args(argv)
     try:
         res = simulate(args.scenario, _overrides(args.set))

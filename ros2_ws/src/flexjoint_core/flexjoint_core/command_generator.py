@@ -1,33 +1,46 @@
 """Command generators of section 3: command accelerations z (eqs 10, 20, 21) and command forces Gamma
-(eqs 11, 22, 23), with the integration constants that keep z, z', Gamma, Gamma' continuous.
+(eqs 11, 22, 23), with integration constants that keep z, z', Gamma, Gamma' continuous.
 
-Both generators have the same structure. Integrating the command's second derivative twice over a segment
-[t_a, t_b) of the desired trajectory gives (eqs 20, 22)
+Both generators have one structure. Integrating the command's second derivative, eq (10) or (11), twice gives
 
-    u(t) = A + B (t - t_a) + F(t),
+    u(t) = A + B (t - t_0) + F(t),
 
     motion (u = z):     F = y_d''  + C1 e' + C2 e + C3 I1 + C4 I2 + C5 I3,      e = y_d - y
     force  (u = Gamma): F = lam_d  + B1 I1 + B2 I2 + B3 I3,                      e = lam_d - lam
 
-where I1, I2, I3 are the first, second and third running integrals of e from t_a (the paper's w-dot, w and
-its integral; p likewise), and A, B are the constants z_a, z'_a (Gamma_a, Gamma'_a) of eqs (20)-(23)
-collected. Differentiating twice returns eq (10) / (11), so inside a segment the error obeys eq (12) / (13).
+where I1, I2, I3 are the first, second and third running integrals of e (the paper's w-dot, w and its
+integral; p likewise) and A, B are integration constants (the paper's z_a, z'_a, Gamma_a, Gamma'_a collected).
+Differentiating twice returns eq (10) / (11), so between discontinuities of the desired trajectory the error
+obeys eq (12) / (13).
 
-Discretisation (eqs 21, 23): at sample k the measured y_k, y'_k (lambda_k) and the desired values at t_k
-give u_{k+1}; the integrals advance by backward Euler with e_{k+1} ~ e_k:
+Discretisation, eqs (21), (23): at sample k the measured y_k, y'_k (lambda_k) and the desired values at t_k
+give u_{k+1}; the integrals advance by the backward-Euler cascade with e_{k+1} ~ e_k:
     I1_{k+1} = I1_k + h e_k,  I2_{k+1} = I2_k + h I1_{k+1},  I3_{k+1} = I3_k + h I2_{k+1}.
 
-Segment starts. Evaluated literally, eq (21) pairs values at t_k with
-(t_{k+1} - t_a): z stays continuous at the first sample of a segment, but its first difference loses the rate
-of the error terms, so z' jumps for one sample and the torque spikes (~1e3 N m at t = 0.05 s in the 3R
-example). Here the constants are chosen from the discrete command itself: at the first sample k_a of a
-segment,
-    u_{k_a+1} = u_{k_a} + h u'_{k_a}            (continue the previous command's value and rate),
-    B = u'_{k_a} - F'(t_{k_a}),   A = u_{k_a+1} - F_{k_a},   u_{k+1} = A + B (t_k - t_{k_a}) + F_k,
-with u'_{k_a} = (u_{k_a} - u_{k_a-1}) / h and F' the analytic rate of F:
-    motion: F' = y_d''' + C1 e'' + C2 e' + C3 e + C4 I1 + C5 I2,  e'' = y_d'' - z_{k_a} (the model's y'' = z)
-    force:  F' = lam_d' + B1 e + B2 I1 + B3 I2.
-Each channel restarts at its own profile's boundaries; gains are diagonal, so channels are independent.
+Discontinuities of the desired trajectory. A jump of y_d, y_d', y_d'' or y_d''' (lam_d, lam_d') at a segment
+boundary t_b would make F, hence u or u', jump: an infinite torque. The constants absorb it: at the first
+sample k_b at or after t_b, with Delta = (new segment) - (old segment's formula), both evaluated at t_{k_b},
+
+    Delta F  = Delta y_d'' + C1 Delta y_d' + C2 Delta y_d + (C3 h + C4 h^2 + C5 h^3) Delta y_d
+    Delta F' = Delta y_d''' + C1 Delta y_d'' + C2 Delta y_d' + [rate of the integral terms' Delta]
+    A <- A - Delta F + Delta F' (t_{k_b} - t_0),    B <- B - Delta F'
+
+so u_{k_b+1} is exactly what the old segment would have commanded, and its rate continues. Only desired
+quantities enter the Delta's: measurements and model errors cancel, so continuity does not depend on
+estimating the robot's acceleration. The start (or a bumpless restart) is treated as a jump from a desired
+motion equal to the measured one (e = e' = 0, y_d'' = y'' = u_0) to the given trajectory.
+
+Difference from the paper's eqs (20)-(23), which restart the running integrals at every t_a: here they run on
+from t_0. Continuity of z, z', Gamma, Gamma' (the purpose of the paper's constants) is the same, eq (10)'s
+integral term C5 int(y_d - y) dt is the integral from the start as (10) is written, and the integral
+action keeps its state: a restart at t_a would step z'' by -C5 I1(t_a) (with the initial 44 mm error,
+about 5e5 m/s^4 at t = 0.05 s), i.e. a torque step at every boundary.
+
+"Rate of the integral terms' Delta" is the increment the discrete cascade makes over the next sample divided
+by h, not the continuous C3 Delta e: the cascade starts up with I2 growing as h^2 (1, 3, 6, ...) Delta e
+rather than tau^2 Delta e / 2, and with C4 = alpha^4 = 6.25e6 that start-up alone changes the rate of z by
+~2 C4 h Delta e per sample. (Evaluated literally, eq (21) loses such rates at the first sample of a segment,
+and the torque spikes for one sample.)
 """
 
 from __future__ import annotations
@@ -36,118 +49,162 @@ from collections.abc import Sequence
 
 import numpy as np
 
-# Rows of the level vector L whose weighted sum, plus the feed-forward, is F:
+from .trajectory import TIME_TOLERANCE_S, Profile
+
+# Rows of the level vector whose gain-weighted sum, plus the feed-forward, is F:
 #   0: e', 1: e, 2: I1, 3: I2, 4: I3.   Gains are stored in the same row order.
 _N_LEVELS = 5
 
 
 class CommandGenerator:
-    """Vector of independent scalar command channels u = A + B tau + F (see module docstring).
+    """Vector of independent scalar command channels u = A + B (t - t_0) + F (see the module docstring).
 
     Args:
         gains: (5, c) weights of the levels [e', e, I1, I2, I3] for each of c channels
             (motion: rows C1..C5; force: rows 0, 0, B1, B2, B3).
-        boundaries: per channel, the times [s] at which that channel's desired profile starts a segment.
+        profiles: the c desired profiles (y_d,i or lam_d,j).
+        feedforward_order: which derivative of the desired profile is the feed-forward of F
+            (2 for motion, y_d''; 0 for force, lam_d); desired derivatives up to 3 are passed to `step`.
         h_s: sample period [s].
     """
 
-    def __init__(self, gains: np.ndarray, boundaries: Sequence[Sequence[float]], h_s: float) -> None:
+    def __init__(
+        self, gains: np.ndarray, profiles: Sequence[Profile], feedforward_order: int, h_s: float
+    ) -> None:
         gains = np.asarray(gains, dtype=float)
         if gains.ndim != 2 or gains.shape[0] != _N_LEVELS:
             raise ValueError(f"gains must have shape (5, channels), got {gains.shape}")
         self.c = gains.shape[1]
-        if len(boundaries) != self.c:
-            raise ValueError(f"boundaries: need one list per channel ({self.c}), got {len(boundaries)}")
+        if len(profiles) != self.c:
+            raise ValueError(f"profiles: need one per channel ({self.c}), got {len(profiles)}")
         self.h = float(h_s)
         self.gains = gains
-        # eps: a boundary counts for the sample at or just after it (floating-point sample times)
-        self._eps = 1e-9 * max(self.h, 1e-9)
-        self._bounds = [np.array(sorted(b), dtype=float) for b in boundaries]
+        self.profiles = tuple(profiles)
+        self._ff = int(feedforward_order)
+        self._bounds = [np.array(sorted(p.boundaries), dtype=float) for p in self.profiles]
         self._next_bound = np.zeros(self.c, dtype=int)
         # state, allocated once
         self.A = np.zeros(self.c)
         self.B = np.zeros(self.c)
-        self.t_a = np.zeros(self.c)
+        self.t0 = 0.0
+        self.t_prev = 0.0
         self.I = np.zeros((3, self.c))  # I1, I2, I3
-        self.u = np.zeros(self.c)  # u_{k}: the command answering the previous sample
+        self.u = np.zeros(self.c)  # u_k: the command answering the previous sample
         self.u_rate = np.zeros(self.c)  # (u_k - u_{k-1}) / h
         self._levels = np.zeros((_N_LEVELS, self.c))
-        self._level_rates = np.zeros((_N_LEVELS, self.c))
         self._F = np.zeros(self.c)
         self._started = False
-        self.restarted = np.zeros(self.c, dtype=bool)  # which channels restarted at the last step
+        self.jumped = np.zeros(self.c, dtype=bool)  # channels whose desired jumped at the last step
 
     def reset(self, t_s: float, u0: np.ndarray, u0_rate: np.ndarray | None = None) -> None:
-        """Start (or restart) all channels at time t_s from the command value u0 and rate u0_rate.
+        """Start (or restart) all channels at t_s from the command value u0 and rate u0_rate.
 
-        For a start at rest u0 is the measured acceleration (0) or force, and the rate is 0; a bumpless
-        restart uses the measured motion and force. The first `step` then restarts every channel.
+        For a start at rest u0 is the measured acceleration (0) or the measured force, and the rate 0; the
+        first
+        `step` then absorbs the jump from "desired = measured" to the trajectory.
         """
         self.u[:] = u0
         self.u_rate[:] = 0.0 if u0_rate is None else u0_rate
         self.I[:] = 0.0
+        self.A[:] = 0.0
+        self.B[:] = 0.0
+        self.t0 = self.t_prev = float(t_s)
         for i, b in enumerate(self._bounds):
-            # boundaries at or before t_s are consumed by the first step's restart
-            self._next_bound[i] = int(np.searchsorted(b, t_s + self._eps, side="right"))
+            # boundaries at or before t_s are part of the start
+            self._next_bound[i] = int(np.searchsorted(b, t_s + TIME_TOLERANCE_S, side="right"))
         self._started = False
+
+    def _levels_of(self, e, e_dot, I, out) -> np.ndarray:
+        out[0] = e_dot
+        out[1] = e
+        out[2:] = I
+        return out
+
+    def _jump(self, i: int, d_new: np.ndarray, d_old: np.ndarray) -> tuple[float, float]:
+        """(Delta F, Delta F') of channel i for desired derivatives d_new instead of d_old at this sample.
+
+        d_*: [v, v', v'', v(3)] of the desired at t_k (new segment, and the old segment's formula).
+        """
+        h, g, ff = self.h, self.gains[:, i], self._ff
+        dd = d_new - d_old
+        de, de_dot, de_ddot = dd[0], dd[1], dd[2]
+        # the part of this step's integral update that used the new e (backward-Euler cascade)
+        dI1 = h * de
+        dI2 = h * dI1
+        dI3 = h * dI2
+        dF = dd[ff] + g[0] * de_dot + g[1] * de + g[2] * dI1 + g[3] * dI2 + g[4] * dI3
+        # the increment the cascade makes over the next sample, with Delta e moving at Delta e'
+        nI1 = dI1 + h * (de + h * de_dot)
+        nI2 = dI2 + h * nI1
+        nI3 = dI3 + h * nI2
+        dF_rate = (
+            dd[ff + 1]
+            + g[0] * de_ddot
+            + g[1] * (de_dot + 0.5 * h * de_ddot)
+            + (g[2] * (nI1 - dI1) + g[3] * (nI2 - dI2) + g[4] * (nI3 - dI3)) / h
+        )
+        return dF, dF_rate
 
     def step(
         self,
         t_k: float,
+        desired: np.ndarray,
         e: np.ndarray,
         e_dot: np.ndarray,
-        e_ddot: np.ndarray,
-        feedforward: np.ndarray,
-        feedforward_rate: np.ndarray,
+        measured_ddot: np.ndarray | None = None,
     ) -> np.ndarray:
         """Advance to sample k and return u_{k+1} (a view of internal state: copy to keep).
 
         Args:
             t_k: sample time [s].
-            e, e_dot: error and its rate at t_k from measurements (force channels: e_dot unused, pass zeros).
-            e_ddot: error acceleration estimate, used only at a segment start (force: zeros).
-            feedforward, feedforward_rate: y_d'' and y_d''' (motion) or lam_d and lam_d' (force) at t_k.
+            desired: (>= 4, c) desired derivatives at t_k, rows v, v', v'', v(3).
+            e, e_dot: error and its rate at t_k (e_dot is a level of F only where gains[0] is nonzero).
+            measured_ddot: measured second derivative of the controlled quantity (motion: y dot-dot), used
+                only at the first step (the jump from "desired = measured"); default: u_0 (the model's value).
         """
         h = self.h
-        restart = self.restarted
-        restart[:] = not self._started
-        for i, b in enumerate(self._bounds):
-            j = self._next_bound[i]
-            while j < len(b) and b[j] <= t_k + self._eps:
-                restart[i] = True
-                j += 1
-            self._next_bound[i] = j
-        self._started = True
-
+        jumped = self.jumped
+        jumped[:] = False
         I = self.I
-        if restart.any():
-            I[:, restart] = 0.0
-        # backward-Euler integrals with e_{k+1} ~ e_k (eqs 21, 23)
         I[0] += h * e
         I[1] += h * I[0]
         I[2] += h * I[1]
-
-        L = self._levels
-        L[0] = e_dot
-        L[1] = e
-        L[2:] = I
         F = self._F
-        np.einsum("lc,lc->c", self.gains, L, out=F)
-        F += feedforward
+        np.einsum("lc,lc->c", self.gains, self._levels_of(e, e_dot, I, self._levels), out=F)
+        F += desired[self._ff]
 
-        if restart.any():
-            R = self._level_rates
-            R[0] = e_ddot
-            R[1] = e_dot
-            R[2] = e
-            R[3:] = 0.0  # I1, I2 at t_a: zero, the integrals restart there
-            F_rate = np.einsum("lc,lc->c", self.gains, R) + feedforward_rate
-            u_next = self.u + h * self.u_rate
-            self.B[restart] = (self.u_rate - F_rate)[restart]
-            self.A[restart] = (u_next - F)[restart]
-            self.t_a[restart] = t_k
-
-        u_new = self.A + self.B * (t_k - self.t_a) + F
+        if not self._started:
+            # from "desired = measured" (e = e' = 0, feed-forward = u_0 and its rate u_0') to the trajectory:
+            # u_1 = u_0 + h u_0' exactly, and the rate continues
+            self._started = True
+            self.A[:] = self.u + h * self.u_rate - F
+            for i in range(self.c):
+                d_new = desired[:4, i]
+                d_old = d_new.copy()
+                d_old[0] -= e[i]
+                d_old[1] -= e_dot[i]
+                if self._ff == 2:
+                    d_old[2] = self.u[i] if measured_ddot is None else measured_ddot[i]
+                    d_old[3] = self.u_rate[i]
+                _, dF_rate = self._jump(i, d_new, d_old)
+                self.B[i] = -dF_rate
+                jumped[i] = True
+        else:
+            tol = t_k + TIME_TOLERANCE_S
+            for i, b in enumerate(self._bounds):
+                j = self._next_bound[i]
+                if j < len(b) and b[j] <= tol:
+                    while j < len(b) and b[j] <= tol:
+                        j += 1
+                    self._next_bound[i] = j
+                    p = self.profiles[i]
+                    d_old = p.evaluate_piece(p.segment_index(self.t_prev), t_k, 3)
+                    dF, dF_rate = self._jump(i, desired[:4, i], d_old)
+                    self.A[i] += -dF + dF_rate * (t_k - self.t0)
+                    self.B[i] -= dF_rate
+                    jumped[i] = True
+        self.t_prev = t_k
+        u_new = self.A + self.B * (t_k - self.t0) + F
         self.u_rate[:] = (u_new - self.u) / h
         self.u[:] = u_new
         return self.u

@@ -48,14 +48,15 @@ def constrained_accelerations(
     m = E.shape[0]
     if m == 0:
         return a_free, np.zeros(0)
-    W = llt.solve(E.T)  # M^-1 E^T (n, m)
-    if m == 1:
+    if m == 1:  # the common case: scalar (E M^-1 E^T)
         e = E[0]
-        a = float(e @ W[:, 0])
+        w = llt.solve(e)  # M^-1 E^T (n,)
+        a = float(e @ w)
         if not a > 0.0:
             raise np.linalg.LinAlgError("contact: E M^-1 E^T is singular (constraint Jacobian is zero)")
         lam = np.array([(float(e @ a_free) + float(bias[0])) / a])
-        return a_free - W[:, 0] * lam[0], lam
+        return a_free - w * lam[0], lam
+    W = np.asarray(llt.solve(np.ascontiguousarray(E.T))).reshape(M.shape[0], m)  # M^-1 E^T (n, m)
     lam = np.linalg.solve(E @ W, E @ a_free + bias)
     return a_free - W @ lam, lam
 

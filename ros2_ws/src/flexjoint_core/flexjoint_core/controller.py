@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from .surfaces import ConstraintModel, MapTerms, TaskModel
 from .trajectory import HybridTrajectory
 
 
-class ForceSource(str, Enum):
+class ForceSource(StrEnum):
     """Which contact force lambda_k eq (23) feeds back."""
 
     MEASURED = "measured"  # the force sensor's value
@@ -54,7 +54,8 @@ class ControllerConfig:
 
     h_s: sample period [s]; tolerance: epsilon of eq (29) on |theta'^(i+1) - theta'^(i)| [rad/s];
     max_iterations: cap of eq (29) (ConvergenceError beyond); torque_limit_nm: symmetric limit per joint
-    (inf: none); warm_start: start eq (29) from the previous solution instead of theta'_k (the paper's start).
+    (inf: none); warm_start: start eq (29) from theta'_k plus the previous step's increment, not theta'_k
+    (the paper's start); the converged solution is the same to the tolerance.
     """
 
     h_s: float
@@ -135,12 +136,16 @@ class ImplicitInverseDynamicsController:
         if config.torque_limit_nm is not None and len(config.torque_limit_nm) not in (1, n):
             raise ConfigError("torque_limit_nm", config.torque_limit_nm, f"1 or {n} values")
         self.model, self.constraint, self.task, self.trajectory, self.config = (
-            model, constraint, task, trajectory, config
+            model,
+            constraint,
+            task,
+            trajectory,
+            config,
         )
         self.n, self.m = n, m
         h = config.h_s
-        self._z_gen = CommandGenerator(motion_gains(config.gains.C), [p.boundaries for p in trajectory.motion], h)
-        self._g_gen = CommandGenerator(force_gains(config.gains.B), [p.boundaries for p in trajectory.force], h)
+        self._z_gen = CommandGenerator(motion_gains(config.gains.C), trajectory.motion, 2, h)
+        self._g_gen = CommandGenerator(force_gains(config.gains.B), trajectory.force, 0, h)
         # configure-time buffers
         self._g = MapTerms.empty(m, n)
         self._y = MapTerms.empty(n - m, n)
@@ -149,7 +154,7 @@ class ImplicitInverseDynamicsController:
         self._A = np.zeros((n, n))  # [E/h + E'; P/h + P'], eq (29)
         self._b = np.zeros(n)
         self._yd = np.zeros((5, n - m))
-        self._ld = np.zeros((3, m))
+        self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
         self._zeros_m = np.zeros(m)
         self._K = model.K
         self._D = model.D
@@ -159,7 +164,8 @@ class ImplicitInverseDynamicsController:
             if config.torque_limit_nm is None
             else np.broadcast_to(np.asarray(config.torque_limit_nm, dtype=float), (n,)).copy()
         )
-        self._theta_dot_prev_solution: np.ndarray | None = None
+        self._increment_prev: np.ndarray | None = None
+        self._lam_prev: np.ndarray | None = None
         self._reset_done = False
         self.iteration_counts: dict[int, int] = {}
 
@@ -193,11 +199,14 @@ class ImplicitInverseDynamicsController:
         R[self.m :] = self._y.jac
         cond = np.linalg.cond(R)
         if not np.isfinite(cond) or cond > 1e10:
-            raise ConfigError("initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})")
+            raise ConfigError(
+                "initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})"
+            )
         z0 = np.zeros(self.n - self.m) if y_ddot is None else np.asarray(y_ddot, dtype=float)
         self._z_gen.reset(t_s, z0)
         self._g_gen.reset(t_s, np.asarray(lambda_measured, dtype=float))
-        self._theta_dot_prev_solution = None
+        self._increment_prev = None
+        self._lam_prev = None
         self._reset_done = True
 
     def step(
@@ -262,25 +271,28 @@ class ImplicitInverseDynamicsController:
 
         # 4. command generators, eqs (21), (23)
         yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
-        ld = self.trajectory.force_derivatives(t_s, out=self._ld)
+        self.trajectory.force_derivatives(t_s, out=self._ld[:3])
+        ld = self._ld
         e = yd[0] - y_k
         e_dot = yd[1] - y_dot_k
-        e_ddot = yd[2] - z_k  # the model's y'' equals z_k
-        z_next = self._z_gen.step(t_s, e, e_dot, e_ddot, yd[2], yd[3]).copy()
+        z_next = self._z_gen.step(t_s, yd, e, e_dot).copy()
         e_f = ld[0] - lam_k
-        gamma_next = self._g_gen.step(t_s, e_f, self._zeros_m, self._zeros_m, ld[0], ld[1]).copy()
+        # force error rate: enters only the constants at a discontinuity; lambda' from the last two samples
+        lam_rate = ld[1] if self._lam_prev is None else (lam_k - self._lam_prev) / h
+        self._lam_prev = lam_k
+        gamma_next = self._g_gen.step(t_s, ld, e_f, ld[1] - lam_rate).copy()
         t3 = time.perf_counter()
 
         # 5. functional iteration of eq (29) for theta'_{k+1}
         t_next = t_s + h
         A, b = self._A, self._b
-        if cfg.warm_start and self._theta_dot_prev_solution is not None:
-            v = self._theta_dot_prev_solution.copy()
+        if cfg.warm_start and self._increment_prev is not None:
+            v = theta_dot + self._increment_prev  # repeat the last step's increment theta'_{k+1} - theta'_k
         else:
-            v = theta_dot.copy()
+            v = theta_dot.copy()  # the paper's start
         residual = math.inf
         iterations = 0
-        for iterations in range(1, cfg.max_iterations + 1):
+        for iterations in range(1, cfg.max_iterations + 1):  # noqa: B007 (the count is used after the loop)
             self._evaluate_maps(theta + h * v, v, t_next)
             A[:m] = g.jac / h + g.jac_dot
             A[m:] = y.jac / h + y.jac_dot
@@ -296,16 +308,16 @@ class ImplicitInverseDynamicsController:
                 step=k, iterations=cfg.max_iterations, residual=residual, tolerance=cfg.tolerance
             )
         self.iteration_counts[iterations] = self.iteration_counts.get(iterations, 0) + 1
-        self._theta_dot_prev_solution = v
+        self._increment_prev = v - theta_dot
         t4 = time.perf_counter()
 
         # 6. rotor rates, eq (27), with M, Q at theta_k + h theta'_{k+1}
         theta_next = theta + h * v
         M1 = model.mass_matrix(theta_next)
         Q1 = model.nonlinear_effects(theta_next, v)
-        psi_dot_next = v + (M1 @ (v - theta_dot) / h + Q1 + g.jac.T @ gamma_next + self._K * (theta - psi_k)) / (
-            self._Kh_D
-        )
+        psi_dot_next = v + (
+            M1 @ (v - theta_dot) / h + Q1 + g.jac.T @ gamma_next + self._K * (theta - psi_k)
+        ) / (self._Kh_D)
 
         # 7. torque, eq (17)
         torque = (

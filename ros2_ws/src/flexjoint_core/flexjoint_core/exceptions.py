@@ -73,7 +73,9 @@ class ConvergenceError(RuntimeError):
         self.step = step
         self.what = what
         at = "" if step is None else f" at step {step}"
-        relation = "is not finite" if not math.isfinite(self.residual) else f"> tolerance {self.tolerance:.3g}"
+        relation = (
+            "is not finite" if not math.isfinite(self.residual) else f"> tolerance {self.tolerance:.3g}"
+        )
         super().__init__(
             f"{what} did not converge{at} after {self.iterations} iterations: "
             f"residual {self.residual:.3g} {relation}"

@@ -78,7 +78,9 @@ class Gains:
             last = arr.shape[0]  # C5 or B3: the integral gain
             for j in range(arr.shape[1]):
                 if not self.integral and arr[last - 1, j] != 0.0:
-                    raise ConfigError(f"{name}{last}[{j}]", float(arr[last - 1, j]), "0 when integral is False")
+                    raise ConfigError(
+                        f"{name}{last}[{j}]", float(arr[last - 1, j]), "0 when integral is False"
+                    )
         motion_poly, force_poly = characteristic_polynomials(self)
         for name, polys in (("C", motion_poly), ("B", force_poly)):
             for j, poly in enumerate(polys):
@@ -189,17 +191,19 @@ def closed_loop_poles(gains: Gains) -> ClosedLoopPoles:
 
 def _check_hurwitz(name: str, j: int, poly: np.ndarray) -> None:
     order = len(poly) - 1
-    labels = " + ".join(f"{name}{i} s^{order - i}" if order - i > 1 else f"{name}{i} s" for i in range(1, order))
-    accepted = f"a Hurwitz polynomial s^{order} + {labels} + {name}{order} (all roots with negative real part)"
+    labels = " + ".join(
+        f"{name}{i} s^{order - i}" if order - i > 1 else f"{name}{i} s" for i in range(1, order)
+    )
+    accepted = (
+        f"a Hurwitz polynomial s^{order} + {labels} + {name}{order} (all roots with negative real part)"
+    )
     for i in range(1, order + 1):  # necessary condition, names the first offending gain
         if not poly[i] > 0.0:
             raise ConfigError(f"{name}{i}[{j}]", float(poly[i]), f"> 0 for {accepted}")
     roots = np.roots(poly)
     if not np.all(roots.real < 0.0):
         worst = roots[np.argmax(roots.real)]
-        raise ConfigError(
-            f"{name}[:, {j}]", poly[1:].tolist(), f"{accepted}; a root is {complex(worst):.6g}"
-        )
+        raise ConfigError(f"{name}[:, {j}]", poly[1:].tolist(), f"{accepted}; a root is {complex(worst):.6g}")
 
 
 def _frequencies(field: str, value: FloatOrSequence, dim: int | None, dim_field: str) -> np.ndarray:
@@ -217,7 +221,9 @@ def _frequencies(field: str, value: FloatOrSequence, dim: int | None, dim_field:
         raise ConfigError(field, value, f"{dim} values ({dim_field})")
     for j, w in enumerate(arr):
         if not (np.isfinite(w) and w > 0.0):
-            raise ConfigError(f"{field}[{j}]" if np.ndim(value) else field, float(w), "a finite frequency > 0 rad/s")
+            raise ConfigError(
+                f"{field}[{j}]" if np.ndim(value) else field, float(w), "a finite frequency > 0 rad/s"
+            )
     return arr
 
 

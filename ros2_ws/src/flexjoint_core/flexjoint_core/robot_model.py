@@ -21,12 +21,13 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 import yaml
 
-from flexjoint_core.exceptions import ConfigError
+from .exceptions import ConfigError
 
 __all__ = [
     "PAPER_3R_FLEXIBILITY",
@@ -42,6 +43,13 @@ _ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
 PAPER_3R_URDF = _ROBOTS_DIR / "paper_3r.urdf"
 PAPER_3R_FLEXIBILITY = _ROBOTS_DIR / "paper_3r_flexibility.yaml"
 
+# URDF elements (inside <link> and <joint>) whose attributes must be finite numbers
+_URDF_NUMERIC = {
+    "origin": ("xyz", "rpy"),
+    "axis": ("xyz",),
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+}
 _REVOLUTE_JOINTS = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
 # YAML keys of one joint entry -> (JointFlexibility attribute, strictly positive?)
@@ -137,13 +145,19 @@ class RobotModel:
         self.D_r = _readonly(r2 * flexibility.rotor_damping)
         self._frame_id = pin_model.getFrameId(end_effector_frame)
         self._lower = np.tril_indices(self.n, -1)
+        pairs = tuple(zip(self._lower[0].tolist(), self._lower[1].tolist(), strict=True))
+        self._lower_pairs = pairs if self.n <= 8 else None
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # -- dynamics ---------------------------------------------------------------------------------------
     def mass_matrix(self, theta: np.ndarray) -> np.ndarray:
         """M(theta) (n, n) [kg m^2], symmetric (the CRBA upper triangle mirrored)."""
         M = pin.crba(self.pin_model, self.pin_data, theta)  # a copy of data.M
-        M[self._lower] = M.T[self._lower]
+        if self._lower_pairs is not None:  # a few scalar copies beat fancy indexing for small n
+            for i, j in self._lower_pairs:
+                M[i, j] = M[j, i]
+        else:
+            M[self._lower] = M.T[self._lower]
         return M
 
     def nonlinear_effects(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
@@ -225,6 +239,7 @@ def _load_urdf(urdf_path: str | os.PathLike) -> pin.Model:
     path = Path(urdf_path)
     if not path.is_file():
         raise ConfigError("urdf_path", str(urdf_path), "an existing URDF file")
+    file_mass = _check_urdf_numbers(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError) as exc:
@@ -234,10 +249,72 @@ def _load_urdf(urdf_path: str | os.PathLike) -> pin.Model:
     for name, joint in zip(model.names[1:], model.joints[1:], strict=True):
         kind = joint.shortname()
         if kind not in _REVOLUTE_JOINTS or joint.nq != 1 or joint.nv != 1:
-            raise ConfigError(
-                f"urdf.joints.{name}", kind, "revolute 1-DoF joints only (URDF type revolute)"
-            )
+            raise ConfigError(f"urdf.joints.{name}", kind, "revolute 1-DoF joints only (URDF type revolute)")
+    _check_finite_urdf(model, urdf_path)
+    parsed_mass = sum(model.inertias[i].mass for i in range(model.njoints))  # the base's mass is in [0]
+    if abs(parsed_mass - file_mass) > 1e-9 * max(1.0, file_mass):
+        raise ConfigError(
+            "urdf_path",
+            str(urdf_path),
+            f"inertials Pinocchio reads completely (file: {file_mass:.6g} kg, read: {parsed_mass:.6g} kg)",
+        )
     return model
+
+
+def _check_urdf_numbers(path: Path) -> float:
+    """Parse the URDF's XML and refuse non-numeric or non-finite link and joint values; return the total mass.
+
+    urdfdom only logs an inertial it cannot parse (e.g. mass "nan") and drops it, leaving a massless link:
+    this check turns that into an error, and the caller compares the total mass with Pinocchio's.
+    """
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as exc:
+        raise ConfigError("urdf_path", str(path), f"a well-formed URDF ({exc})") from None
+    total = 0.0
+    for kind in ("link", "joint"):
+        for element in root.iter(kind):
+            name = element.get("name", "?")
+            for part in element.iter():
+                if part is element or part.tag not in _URDF_NUMERIC:
+                    continue
+                for attr in _URDF_NUMERIC[part.tag]:
+                    text = part.get(attr)
+                    if text is None:
+                        continue
+                    field = f"urdf.{kind}s.{name}.{part.tag}.{attr}"
+                    try:
+                        numbers = [float(v) for v in text.split()]
+                    except ValueError:
+                        raise ConfigError(field, text, "finite numbers") from None
+                    if not all(math.isfinite(v) for v in numbers):
+                        raise ConfigError(field, text, "finite numbers")
+                    if part.tag == "mass":
+                        if len(numbers) != 1 or numbers[0] < 0.0:
+                            raise ConfigError(field, text, "one finite number >= 0 [kg]")
+                        total += numbers[0]
+    return total
+
+
+def _check_finite_urdf(model: pin.Model, urdf_path: str | os.PathLike) -> None:
+    """Refuse NaN/Inf in any inertial, joint origin or frame origin of the parsed URDF."""
+    for i in range(1, model.njoints):
+        inertia, placement = model.inertias[i], model.jointPlacements[i]
+        numbers = np.concatenate(
+            (
+                [inertia.mass],
+                np.ravel(inertia.lever),
+                np.ravel(inertia.inertia),
+                np.ravel(placement.homogeneous),
+            )
+        )
+        if not np.isfinite(numbers).all():
+            raise ConfigError(
+                "urdf_path", str(urdf_path), f"finite inertial and origin values (joint {model.names[i]})"
+            )
+    for frame in model.frames:
+        if not np.isfinite(frame.placement.homogeneous).all():
+            raise ConfigError("urdf_path", str(urdf_path), f"finite origin values (frame {frame.name})")
 
 
 def _load_yaml(path_like: str | os.PathLike) -> dict:
@@ -245,12 +322,14 @@ def _load_yaml(path_like: str | os.PathLike) -> dict:
     if not path.is_file():
         raise ConfigError("flexibility_yaml_path", str(path_like), "an existing YAML file")
     try:
-        doc = yaml.load(path.read_text(encoding="utf-8"), Loader=_YamlLoader)  # noqa: S506 (SafeLoader)
+        doc = yaml.load(path.read_text(encoding="utf-8"), Loader=_YamlLoader)  # a SafeLoader
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         detail = " ".join(str(exc).split())
         raise ConfigError("flexibility_yaml_path", str(path_like), f"valid YAML ({detail})") from None
     if not isinstance(doc, dict):
-        raise ConfigError("flexibility_yaml_path", str(path_like), "a YAML mapping with keys " + ", ".join(_TOP_KEYS))
+        raise ConfigError(
+            "flexibility_yaml_path", str(path_like), "a YAML mapping with keys " + ", ".join(_TOP_KEYS)
+        )
     for key in doc:
         if key not in _TOP_KEYS:
             raise ConfigError(str(key), doc[key], "top-level keys " + ", ".join(_TOP_KEYS))
@@ -270,7 +349,9 @@ def _flexibility(doc: dict, joint_names: tuple[str, ...]) -> JointFlexibility:
         entry = joints.get(name)
         if not isinstance(entry, dict):
             raise ConfigError(
-                f"joints.{name}", entry, "a mapping with keys " + ", ".join(_JOINT_KEYS) + " for every URDF joint"
+                f"joints.{name}",
+                entry,
+                "a mapping with keys " + ", ".join(_JOINT_KEYS) + " for every URDF joint",
             )
         for key in entry:
             if key not in _JOINT_KEYS:
@@ -335,25 +416,25 @@ def load_robot(
     frame = end_effector_frame if end_effector_frame is not None else doc.get("end_effector_frame")
     frames = [f.name for f in model.frames]
     if not isinstance(frame, str) or not model.existFrame(frame):
-        field = "end_effector_frame"
-        raise ConfigError(field, frame, "one of the URDF frames " + ", ".join(frames))
+        raise ConfigError("end_effector_frame", frame, "one of the URDF frames " + ", ".join(frames))
 
     s = scales["mass_scale"]
-    for i in range(1, model.njoints):
-        inertia = model.inertias[i]
-        lever = np.array(inertia.lever)
-        rot = np.array(inertia.inertia)
-        if not (math.isfinite(inertia.mass) and np.isfinite(lever).all() and np.isfinite(rot).all()):
-            raise ConfigError(f"urdf.links_of.{model.names[i]}.inertial", inertia.mass, "finite inertials")
-        if s != 1.0:
-            model.inertias[i] = pin.Inertia(inertia.mass * s, lever, rot * s)
+    if s != 1.0:
+        for i in range(1, model.njoints):
+            inertia = model.inertias[i]
+            model.inertias[i] = pin.Inertia(
+                inertia.mass * s, np.array(inertia.lever), np.array(inertia.inertia) * s
+            )
 
     robot = RobotModel(model, flex, frame, initial_pose=initial_pose)
     if initial_pose is not None:
         eigenvalues = np.linalg.eigvalsh(robot.mass_matrix(initial_pose))
         if not eigenvalues[0] > 0.0:
             raise ConfigError(
-                "urdf inertials", float(eigenvalues[0]), "a positive definite M(theta) at initial_pose_deg"
+                "urdf_path",
+                str(urdf_path),
+                f"link inertials giving a positive definite M(theta) at initial_pose_deg "
+                f"(smallest eigenvalue {eigenvalues[0]:.3g})",
             )
     return robot
 

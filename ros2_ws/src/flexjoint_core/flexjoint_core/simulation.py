@@ -66,10 +66,14 @@ def load_params(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] |
     raw = parameters.load_scenario_file(scenario_path(name_or_path))
     for node, values in (overrides or {}).items():
         raw.setdefault(node, {}).update(values)
-    return {node: parameters.validate(parameters.NODE_TABLES[node], raw[node]) for node in parameters.NODE_TABLES}
+    return {
+        node: parameters.validate(parameters.NODE_TABLES[node], raw[node]) for node in parameters.NODE_TABLES
+    }
 
 
-def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None) -> SimulationResult:
+def simulate(
+    name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None
+) -> SimulationResult:
     """Run a scenario in process and return its time histories."""
     params = load_params(name_or_path, overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
@@ -81,9 +85,19 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
     h = pp["h_s"]
     steps = int(round(pp["duration_s"] / h)) + 1
     H = {
-        "theta": (n,), "theta_dot": (n,), "psi": (n,), "psi_dot": (n,), "contact_force": (m,), "torque": (n,),
-        "y": (n - m,), "y_dot": (n - m,), "y_desired": (n - m,), "lambda_used": (m,), "lambda_desired": (m,),
-        "z": (n - m,), "gamma": (m,),
+        "theta": (n,),
+        "theta_dot": (n,),
+        "psi": (n,),
+        "psi_dot": (n,),
+        "contact_force": (m,),
+        "torque": (n,),
+        "y": (n - m,),
+        "y_dot": (n - m,),
+        "y_desired": (n - m,),
+        "lambda_used": (m,),
+        "lambda_desired": (m,),
+        "z": (n - m,),
+        "gamma": (m,),
     }
     hist = {k: np.zeros((steps, *shape)) for k, shape in H.items()}
     iterations = np.zeros(steps, dtype=np.int32)
@@ -131,5 +145,12 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
         "iteration_histogram": dict(sorted(controller.iteration_counts.items())),
         "joint_names": list(setup.robot.joint_names),
     }
-    return SimulationResult(t=t, iterations=iterations, residual=residual, compute_time_s=compute,
-                            constraint_violation_m=drift, meta=meta, **hist)
+    return SimulationResult(
+        t=t,
+        iterations=iterations,
+        residual=residual,
+        compute_time_s=compute,
+        constraint_violation_m=drift,
+        meta=meta,
+        **hist,
+    )

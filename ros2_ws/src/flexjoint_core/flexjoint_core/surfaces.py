@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from flexjoint_core.exceptions import ConfigError
+from .exceptions import ConfigError
 
 if TYPE_CHECKING:
-    from flexjoint_core.robot_model import PointKinematics, RobotModel
+    from .robot_model import PointKinematics, RobotModel
 
 __all__ = [
     "ConstraintModel",
@@ -58,6 +58,11 @@ class MapTerms:
         """Preallocated terms for a map of `rows` components on n joints."""
         return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros(rows), np.zeros((rows, n)), np.zeros(rows))
 
+    @classmethod
+    def empty(cls, rows: int, n: int) -> MapTerms:
+        """Same as `zeros`: a preallocated buffer to pass as `out` to evaluate()."""
+        return cls.zeros(rows, n)
+
 
 class ConstraintModel(Protocol):
     """Holonomic constraints g(x, t) = 0 of the end point (eq 3a); m rows."""
@@ -65,7 +70,7 @@ class ConstraintModel(Protocol):
     m: int
 
     def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
-        """Fill `out` (allocated when None) with g, E, G, E_dot, G_dot at the end point state and time t [s]."""
+        """Fill `out` (allocated when None) with g, E, G, E_dot, G_dot at the end point state, time t [s]."""
         ...
 
 
@@ -75,7 +80,7 @@ class TaskModel(Protocol):
     dim: int
 
     def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
-        """Fill `out` (allocated when None) with y, P, H, P_dot, H_dot at the end point state and time t [s]."""
+        """Fill `out` (allocated when None) with y, P, H, P_dot, H_dot at the end point state, time t [s]."""
         ...
 
 
@@ -112,7 +117,7 @@ class PlaneConstraint:
     """Plane n . x = offset + offset_rate t through which the end point must move (m = 1).
 
     g = n . x - (offset_m + offset_rate_m_s t);  E = n^T J;  G = -offset_rate;  E_dot = n^T J_dot;  G_dot = 0.
-    With F^c = E^T lambda on the left of eq (1), the surface pushes the end point with the force -n lambda [N].
+    With F^c = E^T lambda on the left of eq (1), the surface pushes the end point with force -n lambda [N].
 
     Args:
         normal: unit normal n (3,), world frame; refused unless |n| = 1 within 1e-9.
@@ -167,7 +172,9 @@ class SphereConstraint:
         r = kin.x - self.center_m
         rho = math.sqrt(float(r @ r))
         if not rho > 1e-12 * self.radius_m:
-            raise ValueError(f"SphereConstraint: end point at the centre {self.center_m}; the normal is undefined")
+            raise ValueError(
+                f"SphereConstraint: end point at the centre {self.center_m}; the normal is undefined"
+            )
         u = r / rho
         u_dot = (kin.x_dot - u * float(u @ kin.x_dot)) / rho
         out.value[0] = rho - self.radius_m

@@ -102,7 +102,9 @@ class Segment:
         try:
             kind = SegmentKind(self.kind)
         except ValueError:
-            raise ConfigError("kind", self.kind, "SegmentKind.CONSTANT (0) or SegmentKind.CYCLOIDAL (1)") from None
+            raise ConfigError(
+                "kind", self.kind, "SegmentKind.CONSTANT (0) or SegmentKind.CYCLOIDAL (1)"
+            ) from None
         object.__setattr__(self, "kind", kind)
         for field in ("start_time_s", "duration_s", "start_value", "end_value"):
             value = getattr(self, field)
@@ -114,7 +116,9 @@ class Segment:
         if not self.duration_s > 0.0:  # also refuses NaN
             raise ConfigError("duration_s", self.duration_s, "> 0 s (+inf for a constant last segment)")
         if kind is SegmentKind.CYCLOIDAL and not math.isfinite(self.duration_s):
-            raise ConfigError("duration_s", self.duration_s, "a finite duration > 0 s for a cycloidal segment")
+            raise ConfigError(
+                "duration_s", self.duration_s, "a finite duration > 0 s for a cycloidal segment"
+            )
         for field in ("start_value", "end_value"):
             if not math.isfinite(getattr(self, field)):
                 raise ConfigError(field, getattr(self, field), "a finite value")
@@ -194,7 +198,9 @@ class Profile:
         for i, seg in enumerate(segments[:-1]):
             if not math.isfinite(seg.duration_s):
                 raise ConfigError(
-                    f"segments[{i}].duration_s", seg.duration_s, "finite: only the last segment may be unbounded"
+                    f"segments[{i}].duration_s",
+                    seg.duration_s,
+                    "finite: only the last segment may be unbounded",
                 )
         for i in range(1, len(segments)):
             prev, seg = segments[i - 1], segments[i]
@@ -265,6 +271,17 @@ class Profile:
         """
         _check_out(out)
         self._fill(t, out, None)
+        return out
+
+    def evaluate_piece(self, index: int, t: float, order: int) -> np.ndarray:
+        """[v, ..., v^(order)] of piece `index` (a segment, or len(segments) for the final hold) at t,
+        extended beyond the piece's own interval: the left limit at a boundary is
+        `evaluate_piece(segment_index(t_before), t_boundary, order)`."""
+        out = np.empty(_check_order(order) + 1)
+        if index == len(self.segments):
+            _fill_held(self._hold_value, out, None)
+        else:
+            self.segments[index]._fill(t, out, None)
         return out
 
     def _fill(self, t: float, out: np.ndarray, col: int | None) -> None:
@@ -384,7 +401,7 @@ def paper_trajectory(
     t_release = T1 + T + T2
     inf = math.inf
     motion = []
-    for i, (y0, dy) in enumerate(zip(y_start, travel)):
+    for i, (y0, dy) in enumerate(zip(y_start, travel, strict=True)):
         y1 = y0 + dy
         motion.append(
             Profile(
