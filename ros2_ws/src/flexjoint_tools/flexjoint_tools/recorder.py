@@ -1,0 +1,453 @@
+"""``flexjoint_recorder``: record topics into a rosbag2-compatible MCAP bag, without rosbag2.
+
+Run it as ``ros2 run flexjoint_tools recorder --ros-args -p ...`` or, without the ``ros2`` CLI, as
+``<install>/flexjoint_tools/lib/flexjoint_tools/recorder --ros-args -p ...``::
+
+    recorder --ros-args -p output_dir:=/tmp/run1 \\
+        -p 'topics:=["/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
+                     "/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory"]' \\
+        -p 'transient_local_topics:=["/flexjoint/trajectory"]'
+
+Quote each ``name:type`` item: rcl's YAML parser rejects an unquoted ``a:b`` inside ``[...]``.
+
+Parameters (all read-only): ``output_dir`` (the bag folder; refused if it exists and is not empty),
+``topics`` (``name:type`` strings, names fully qualified), ``chunk_size_bytes`` (MCAP chunk size,
+default 786432 = rosbag2's), ``transient_local_topics`` (topics of ``topics`` subscribed with
+TRANSIENT_LOCAL durability, for latched publishers), and ``use_sim_time``.
+
+Every topic is subscribed raw (the CDR bytes are written as received) with RELIABLE, KEEP_LAST 10000,
+so that nothing is dropped while a lock-step simulation waits on the recorder; a backlog beyond 10000
+messages on one topic would drop the oldest. Each callback also takes the messages already queued on its
+subscription (up to 1000), which lifts the recording rate from about 4,000 to over 20,000 small messages/s
+on rclpy's SingleThreadedExecutor. A RELIABLE subscription does not match BEST_EFFORT publishers, nor a
+TRANSIENT_LOCAL one VOLATILE publishers (rclpy logs the incompatible QoS).
+
+``log_time`` is the node clock when the message is taken (the sim time with ``use_sim_time``, 0 until the
+first /clock), ``publish_time`` the DDS source timestamp (the publisher's wall clock). A topic's channel is
+written when its first message arrives, with the offered QoS and ``topic_type_hash`` of its publishers as
+the ROS graph then reports them; a topic without messages gets its channel at exit (``""`` hash and no
+QoS if no publisher was ever seen).
+
+Readiness: once the subscriptions exist the recorder writes ``<output_dir>/../<bag name>.ready``
+(its pid on the first line, then one topic per line) and logs ``recording N topics to <dir>``. A script
+waits for that file; a stale one is removed at start, and the file is removed at exit. Discovery still
+takes some tens of ms after that: a publisher that must not lose its first messages also waits for
+``get_subscription_count() > 0``.
+
+Stopping: SIGINT and SIGTERM both close the bag (metadata record, MCAP summary, metadata.yaml), log the
+per-topic counts and exit 0. Messages still queued in the subscriptions when the signal arrives may be
+left out (the signal shuts the ROS context down). After SIGKILL the bag has no summary and no
+metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the messages of every complete chunk (all but at
+most the last ``chunk_size_bytes`` of message records).
+
+Configuration errors (unwritable or non-empty ``output_dir``, bad ``topics``) make it exit with status 2
+after one line on stderr naming the parameter and the reason.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import (
+    InvalidHandle,
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from flexjoint_tools.bag_writer import (
+    BagOutputError,
+    Rosbag2McapWriter,
+    offered_qos_profiles_yaml,
+    qos_profile_dict,
+)
+from flexjoint_tools.msg_definitions import (
+    InvalidTypeName,
+    MessageDefinitionNotFound,
+    full_message_definition,
+)
+
+__all__ = [
+    "NODE_NAME",
+    "SUBSCRIPTION_DEPTH",
+    "RecorderConfigError",
+    "TopicSpec",
+    "parse_topic_specs",
+    "qos_to_rosbag2",
+    "ready_file_path",
+    "FlexJointRecorder",
+    "main",
+]
+
+NODE_NAME = "flexjoint_recorder"
+SUBSCRIPTION_DEPTH = 10000
+DRAIN_LIMIT = 1000  # queued messages one callback takes at most, so other topics and timers still run
+DEFAULT_CHUNK_SIZE_BYTES = 768 * 1024
+_GRAPH_POLL_PERIOD_S = 0.5
+
+
+class RecorderConfigError(ValueError):
+    """Parameter ``parameter`` has the rejected ``value``; ``reason`` says why."""
+
+    def __init__(self, parameter: str, value: Any, reason: str):
+        self.parameter = parameter
+        self.value = value
+        self.reason = reason
+        shown = "" if value is None else f" {value!r}"
+        super().__init__(f"{parameter}{shown} rejected: {reason}")
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    name: str          # fully qualified topic name
+    type_name: str     # pkg/msg/Type
+    transient_local: bool = False
+
+
+def parse_topic_specs(topics: Sequence[str], transient_local_topics: Sequence[str] = ()) -> list[TopicSpec]:
+    """``["/a:pkg/msg/T", ...]`` -> TopicSpecs; raises RecorderConfigError on a malformed entry."""
+    specs: list[TopicSpec] = []
+    names: set[str] = set()
+    latched = set(transient_local_topics)
+    for item in topics:
+        name, sep, type_name = (part.strip() for part in item.partition(":"))
+        if not sep or not name or not type_name:
+            raise RecorderConfigError("topics", item, "each entry must be 'name:pkg/msg/Type'")
+        if not name.startswith("/"):
+            raise RecorderConfigError("topics", item, "topic names must be fully qualified (start with '/')")
+        if type_name.count("/") != 2 or type_name.split("/")[1] != "msg":
+            raise RecorderConfigError("topics", item, "the type must be 'pkg/msg/Type'")
+        if name in names:
+            raise RecorderConfigError("topics", item, f"{name} is listed twice")
+        names.add(name)
+        specs.append(TopicSpec(name, type_name, name in latched))
+    if not specs:
+        raise RecorderConfigError("topics", list(topics), "no topic to record")
+    unknown = sorted(latched - names)
+    if unknown:
+        raise RecorderConfigError("transient_local_topics", unknown, "not listed in 'topics'")
+    return specs
+
+
+def qos_to_rosbag2(qos: QoSProfile) -> dict[str, Any]:
+    """An rclpy QoSProfile (e.g. a publisher's offered QoS from the graph) as rosbag2 stores it."""
+    return qos_profile_dict(
+        history=qos.history.name.lower(),
+        depth=qos.depth,
+        reliability=qos.reliability.name.lower(),
+        durability=qos.durability.name.lower(),
+        deadline_ns=qos.deadline.nanoseconds,
+        lifespan_ns=qos.lifespan.nanoseconds,
+        liveliness=qos.liveliness.name.lower(),
+        liveliness_lease_duration_ns=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
+    )
+
+
+def ready_file_path(output_dir: os.PathLike | str) -> Path:
+    """``<output_dir>/../<bag name>.ready``, written once the recorder's subscriptions exist."""
+    bag = Path(output_dir).resolve()
+    return bag.parent / f"{bag.name}.ready"
+
+
+def _parameter_schema() -> list[tuple[str, Any, ParameterDescriptor]]:
+    """(name, default or type, descriptor) of every parameter; all read-only."""
+    def descriptor(text: str, type_: int, **extra: Any) -> ParameterDescriptor:
+        return ParameterDescriptor(description=text, type=type_, read_only=True, **extra)
+
+    return [
+        ("output_dir", "", descriptor(
+            "Bag folder to create; refused if it exists and is not empty.",
+            ParameterType.PARAMETER_STRING)),
+        # string arrays are declared by type: a [] default would make rclpy type them BYTE_ARRAY
+        ("topics", Parameter.Type.STRING_ARRAY, descriptor(
+            "Topics to record, each 'name:pkg/msg/Type', e.g. "
+            "'/flexjoint/state:flexjoint_msgs/msg/FlexJointState'.",
+            ParameterType.PARAMETER_STRING_ARRAY)),
+        ("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES, descriptor(
+            "MCAP chunk size [bytes]; a crash of the recorder loses at most the unfinished chunk.",
+            ParameterType.PARAMETER_INTEGER,
+            integer_range=[IntegerRange(from_value=1024, to_value=1 << 30, step=1)])),
+        ("transient_local_topics", Parameter.Type.STRING_ARRAY, descriptor(
+            "Topics of 'topics' subscribed with TRANSIENT_LOCAL durability (latched publishers).",
+            ParameterType.PARAMETER_STRING_ARRAY)),
+    ]
+
+
+def _import_message(spec: TopicSpec) -> type:
+    package, _, name = spec.type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError) as err:
+        raise RecorderConfigError("topics", f"{spec.name}:{spec.type_name}",
+                                  f"cannot import the message type ({err})") from None
+
+
+@dataclass
+class _TopicState:
+    spec: TopicSpec
+    definition: str
+    qos_yaml: str = ""            # publishers' offered QoS, once seen
+    type_hash: str = ""           # RIHS01_..., once a publisher is seen
+    publisher_seen: bool = False
+    subscription: Any = field(default=None, repr=False)
+
+
+class FlexJointRecorder(Node):
+    """Subscribes raw to the configured topics and writes a rosbag2 MCAP bag (see the module docstring).
+
+    Raises RecorderConfigError from the constructor on a bad parameter. Call ``close()`` (idempotent) to
+    finish the bag; it works after the context has been shut down.
+    """
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(NODE_NAME, **kwargs)
+        output_dir, specs, chunk_size = self._read_parameters()
+        self.output_dir = output_dir
+        self._topics: dict[str, tuple[_TopicState, type]] = {}
+        for spec in specs:
+            msg_type = _import_message(spec)
+            try:
+                definition = full_message_definition(spec.type_name)
+            except (MessageDefinitionNotFound, InvalidTypeName) as err:
+                raise RecorderConfigError("topics", f"{spec.name}:{spec.type_name}", str(err)) from None
+            self._topics[spec.name] = (_TopicState(spec, definition), msg_type)
+
+        self._ready_file = ready_file_path(output_dir)
+        self._drain_enabled = True
+        self._writer = self._open_writer(output_dir, chunk_size)
+
+        try:
+            self._remove_ready_file()  # a stale one of an earlier run must not announce this one
+            for state, msg_type in self._topics.values():
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=SUBSCRIPTION_DEPTH,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=(DurabilityPolicy.TRANSIENT_LOCAL if state.spec.transient_local
+                                else DurabilityPolicy.VOLATILE),
+                )
+                state.subscription = self.create_subscription(
+                    msg_type, state.spec.name, self._make_callback(state), qos, raw=True
+                )
+            # the graph is read on a steady clock: a ROS-time timer would not run before /clock arrives
+            self._graph_timer = self.create_timer(
+                _GRAPH_POLL_PERIOD_S, self._poll_graph, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+            self._write_ready_file()
+        except BaseException:
+            self._writer.close()
+            raise
+        self.get_logger().info(f"recording {len(self._topics)} topics to {output_dir}")
+
+    # -- configuration ---------------------------------------------------------------------------------
+    def _read_parameters(self) -> tuple[Path, list[TopicSpec], int]:
+        for name, value, descriptor in _parameter_schema():
+            try:
+                self.declare_parameter(name, value, descriptor)
+            except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+                raise RecorderConfigError(name, None, str(err)) from None
+
+        def string_array(name: str) -> list[str]:
+            try:
+                return list(self.get_parameter(name).value or [])
+            except ParameterUninitializedException:  # declared by type and not set: empty
+                return []
+
+        output_dir = self.get_parameter("output_dir").value
+        if not output_dir:
+            raise RecorderConfigError("output_dir", output_dir, "required (the bag folder)")
+        specs = parse_topic_specs(string_array("topics"), string_array("transient_local_topics"))
+        chunk_size = int(self.get_parameter("chunk_size_bytes").value)
+        return Path(output_dir).expanduser().absolute(), specs, chunk_size
+
+    def _open_writer(self, output_dir: Path, chunk_size: int) -> Rosbag2McapWriter:
+        try:
+            if output_dir.exists() and (not output_dir.is_dir() or any(output_dir.iterdir())):
+                raise RecorderConfigError("output_dir", str(output_dir),
+                                          "it exists and is not an empty directory")
+        except OSError as err:
+            raise RecorderConfigError("output_dir", str(output_dir), err.strerror or str(err)) from None
+        try:
+            return Rosbag2McapWriter(output_dir, chunk_size=chunk_size)
+        except BagOutputError as err:
+            raise RecorderConfigError("output_dir", str(output_dir), err.reason) from None
+
+    def _remove_ready_file(self) -> None:
+        try:
+            self._ready_file.unlink(missing_ok=True)
+        except OSError as err:
+            raise RecorderConfigError("output_dir", str(self.output_dir),
+                                      f"cannot remove {self._ready_file} ({err.strerror or err})") from None
+
+    def _write_ready_file(self) -> None:
+        tmp = self._ready_file.with_name(self._ready_file.name + ".tmp")
+        try:
+            tmp.write_text("\n".join([str(os.getpid()), *self._topics]) + "\n", encoding="utf-8")
+            os.replace(tmp, self._ready_file)  # replaces a stale file of an earlier run
+        except OSError as err:
+            raise RecorderConfigError("output_dir", str(self.output_dir),
+                                      f"cannot write {self._ready_file} ({err.strerror or err})") from None
+
+    # -- recording -------------------------------------------------------------------------------------
+    def _make_callback(self, state: _TopicState) -> Callable[[bytes, dict], None]:
+        topic = state.spec.name
+        writer = self._writer
+        clock = self.get_clock()
+
+        def record(cdr: bytes, info: dict) -> None:
+            log_time_ns = clock.now().nanoseconds
+            if not writer.has_topic(topic):
+                self._update_from_graph(state)
+                self._add_channel(state)
+            publish_time_ns = info.get("source_timestamp") or log_time_ns
+            writer.write(topic, cdr, log_time_ns, publish_time_ns)
+
+        # Two parameters: rclpy then passes the MessageInfo dict (source_timestamp, received_timestamp,
+        # publication_sequence_number, ...) along with the raw CDR bytes.
+        def on_message(cdr: bytes, info: dict) -> None:
+            record(cdr, info)
+            if self._drain_enabled:
+                self._drain(state, record)
+
+        return on_message
+
+    def _drain(self, state: _TopicState, record: Callable[[bytes, dict], None]) -> None:
+        """Take and record up to DRAIN_LIMIT more queued messages of this subscription.
+
+        The executor takes one message per wait, which caps rclpy's SingleThreadedExecutor near 4,000
+        messages/s here; taking the queued ones in the same callback keeps up with >20,000/s. This uses the
+        subscription handle's ``take_message(msg_type, raw)`` (what the executor itself calls); if that is
+        not available, draining is switched off and the recorder falls back to one message per wait.
+        """
+        subscription = state.subscription
+        handle = subscription.handle
+        try:
+            with handle:
+                for _ in range(DRAIN_LIMIT):
+                    try:
+                        taken = handle.take_message(subscription.msg_type, True)
+                    except (AttributeError, TypeError) as err:
+                        self._drain_enabled = False
+                        self.get_logger().warn(f"cannot take queued messages in one callback ({err})")
+                        return
+                    if taken is None:
+                        return
+                    record(*taken)
+        except RuntimeError:  # InvalidHandle, RCLError: the node or the context is going away
+            if self.context.ok():
+                raise
+
+    def _update_from_graph(self, state: _TopicState) -> None:
+        infos = [i for i in self.get_publishers_info_by_topic(state.spec.name)
+                 if i.topic_type == state.spec.type_name]
+        if not infos:
+            return
+        state.publisher_seen = True
+        state.qos_yaml = offered_qos_profiles_yaml([qos_to_rosbag2(i.qos_profile) for i in infos])
+        hashes = [str(i.topic_type_hash) for i in infos if str(i.topic_type_hash).startswith("RIHS")]
+        state.type_hash = hashes[0] if hashes else ""
+
+    def _poll_graph(self) -> None:
+        pending = [s for s, _ in self._topics.values() if not s.publisher_seen]
+        for state in pending:
+            self._update_from_graph(state)
+        if all(s.publisher_seen for s, _ in self._topics.values()):
+            self._graph_timer.cancel()
+
+    def _add_channel(self, state: _TopicState) -> None:
+        if not state.publisher_seen:
+            self.get_logger().warn(
+                f"{state.spec.name}: message before its publisher is in the graph; "
+                "recording it without offered QoS and type hash")
+        self._writer.add_topic(state.spec.name, state.spec.type_name, state.definition,
+                               state.qos_yaml, state.type_hash)
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        """Messages recorded per configured topic."""
+        counts = self._writer.message_counts
+        return {name: counts.get(name, 0) for name in self._topics}
+
+    def close(self) -> dict[str, int]:
+        """Finish the bag and remove the ready file; returns the per-topic counts. Idempotent.
+
+        Stop spinning the node first: a message callback after close() raises.
+        """
+        counts = self.message_counts
+        if self._writer.closed:
+            return counts
+        for state, _ in self._topics.values():
+            if not self._writer.has_topic(state.spec.name):
+                if not state.publisher_seen and self.context.ok():
+                    try:
+                        self._update_from_graph(state)
+                    except (InvalidHandle, RuntimeError):  # node destroyed (RCLError): keep what is known
+                        pass
+                self._writer.add_topic(state.spec.name, state.spec.type_name, state.definition,
+                                       state.qos_yaml, state.type_hash)
+        self._writer.close()
+        try:
+            self._ready_file.unlink(missing_ok=True)
+        except OSError:
+            pass
+        summary = ", ".join(f"{name}: {n}" for name, n in counts.items())
+        self.get_logger().info(f"bag {self.output_dir} closed, {sum(counts.values())} messages ({summary})")
+        return counts
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``recorder``. Returns the exit status (0, or 2 on a configuration error)."""
+    stop_signals: list[int] = []
+
+    def note_stop(signum: int, _frame: object) -> None:
+        # installed before rclpy.init, so rclpy's own handler (which shuts the context down and wakes the
+        # executor) runs first and then chains to this one; raising nothing here means no
+        # KeyboardInterrupt can land in the middle of a bag write.
+        stop_signals.append(signum)
+
+    previous = {s: signal.signal(s, note_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = FlexJointRecorder()
+        except RecorderConfigError as err:
+            print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
+            return 2
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        return 0
+    finally:
+        if node is not None:
+            if not node.context.ok():
+                # after a signal the context is shut down: a live node's logger would also try /rosout and
+                # print "Failed to publish log message to rosout"; a destroyed node's logger only prints
+                node.destroy_node()
+            if stop_signals:
+                node.get_logger().info(f"stopping on {signal.Signals(stop_signals[0]).name}")
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
