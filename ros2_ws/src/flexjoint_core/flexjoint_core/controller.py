@@ -22,6 +22,7 @@ import time
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+import eigenpy
 import numpy as np
 
 from .command_generator import CommandGenerator, force_gains, motion_gains
@@ -146,13 +147,20 @@ class ImplicitInverseDynamicsController:
         h = config.h_s
         self._z_gen = CommandGenerator(motion_gains(config.gains.C), trajectory.motion, 2, h)
         self._g_gen = CommandGenerator(force_gains(config.gains.B), trajectory.force, 0, h)
-        # configure-time buffers
-        self._g = MapTerms.empty(m, n)
-        self._y = MapTerms.empty(n - m, n)
-        self._R = np.zeros((n, n))  # [E; P], eq (24)
+        # configure-time buffers. The constraint's and the task's terms are views of stacked arrays, so that
+        # R = [E; P] (eq 24), R' = [E'; P'] and the rate terms [G'; H'] need no copying per iterate.
+        self._R = np.zeros((n, n))
+        self._R_dot = np.zeros((n, n))
+        self._value = np.zeros(n)
+        self._rate = np.zeros(n)
+        self._rate_dot = np.zeros(n)
+        self._g = MapTerms(self._value[:m], self._R[:m], self._rate[:m], self._R_dot[:m], self._rate_dot[:m])
+        self._y = MapTerms(self._value[m:], self._R[m:], self._rate[m:], self._R_dot[m:], self._rate_dot[m:])
         self._S = np.zeros(n)  # eq (24)
         self._A = np.zeros((n, n))  # [E/h + E'; P/h + P'], eq (29)
         self._b = np.zeros(n)
+        self._z_rows = np.zeros(n)  # [0; z_{k+1}]
+        self._lu = eigenpy.PartialPivLU(np.eye(n))  # small dense solves: ~10x cheaper than numpy.linalg.solve
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
         self._zeros_m = np.zeros(m)
@@ -171,9 +179,15 @@ class ImplicitInverseDynamicsController:
 
     # ------------------------------------------------------------------ helpers
     def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
+        """g, E, G, E', G' and y, P, H, P', H' at (theta, theta_dot, t) into the stacked buffers."""
         kin = self.model.point_kinematics(theta, theta_dot)
-        self.constraint.evaluate(kin, t_s, self._g)
-        self.task.evaluate(kin, t_s, self._y)
+        if self.constraint.evaluate(kin, t_s, self._g) is not self._g or self.task.evaluate(kin, t_s, self._y) is not self._y:
+            raise TypeError("constraint/task evaluate() must fill the given out buffers in place")
+
+    def _solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        lu = self._lu
+        lu.compute(A)
+        return lu.solve(b)
 
     def motion_coordinates(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> tuple:
         """y, y' (eqs 5a, 5b) and |g| at a state, as copies."""
@@ -194,10 +208,7 @@ class ImplicitInverseDynamicsController:
         the measured force, both with zero rate, so the first torque continues the measured motion
         (a bumpless start). Refuses a state where [E; P] is singular."""
         self._evaluate_maps(theta, theta_dot, t_s)
-        R = self._R
-        R[: self.m] = self._g.jac
-        R[self.m :] = self._y.jac
-        cond = np.linalg.cond(R)
+        cond = np.linalg.cond(self._R)
         if not np.isfinite(cond) or cond > 1e10:
             raise ConfigError(
                 "initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})"
@@ -250,14 +261,14 @@ class ImplicitInverseDynamicsController:
         # 2. consistent rotor positions, eqs (24)-(26), with the previous commands z_k, Gamma_k
         z_k = self._z_gen.u
         gamma_k = self._g_gen.u
-        R, S = self._R, self._S
-        R[:m] = g.jac
-        R[m:] = y.jac
-        bias_g = g.jac_dot @ theta_dot + g.rate_dot  # E' theta' + G'
-        S[:m] = -bias_g
-        S[m:] = -(y.jac_dot @ theta_dot) - y.rate_dot + z_k
+        S = self._S
+        np.dot(self._R_dot, theta_dot, out=S)  # [E' theta' ; P' theta']
+        S += self._rate_dot
+        bias_g = S[:m].copy()  # E' theta' + G'
+        np.negative(S, out=S)
+        S[m:] += z_k
         spring_damping = self._D * (theta_dot - psi_dot)
-        link_force = M @ np.linalg.solve(R, S) + Q + spring_damping + g.jac.T @ gamma_k
+        link_force = M @ self._solve(self._R, S) + Q + spring_damping + g.jac.T @ gamma_k
         psi_k = theta + link_force / self._K
 
         # 3. contact force fed back, eq (28) (sign as derived from eqs (1), (3b); see contact.py)
@@ -285,7 +296,9 @@ class ImplicitInverseDynamicsController:
 
         # 5. functional iteration of eq (29) for theta'_{k+1}
         t_next = t_s + h
-        A, b = self._A, self._b
+        A, b, R, R_dot, z_rows = self._A, self._b, self._R, self._R_dot, self._z_rows
+        z_rows[m:] = z_next
+        inv_h = 1.0 / h
         if cfg.warm_start and self._increment_prev is not None:
             v = theta_dot + self._increment_prev  # repeat the last step's increment theta'_{k+1} - theta'_k
         else:
@@ -294,12 +307,15 @@ class ImplicitInverseDynamicsController:
         iterations = 0
         for iterations in range(1, cfg.max_iterations + 1):  # noqa: B007 (the count is used after the loop)
             self._evaluate_maps(theta + h * v, v, t_next)
-            A[:m] = g.jac / h + g.jac_dot
-            A[m:] = y.jac / h + y.jac_dot
-            b[:m] = g.jac @ theta_dot / h - g.rate_dot
-            b[m:] = y.jac @ theta_dot / h - y.rate_dot + z_next
-            v_new = np.linalg.solve(A, b)
-            residual = float(np.linalg.norm(v_new - v))
+            np.multiply(R, inv_h, out=A)
+            A += R_dot  # [E/h + E'; P/h + P']
+            np.dot(R, theta_dot, out=b)
+            b *= inv_h
+            b -= self._rate_dot
+            b += z_rows  # [E theta'_k/h - G'; P theta'_k/h - H' + z_{k+1}]
+            v_new = self._solve(A, b)
+            d = v_new - v
+            residual = math.sqrt(float(d @ d))
             v = v_new
             if residual < cfg.tolerance:
                 break

@@ -1,0 +1,1 @@
+"""ROS 2 shell of the flexjoint controller and trajectory; conversions shared by the flexjoint nodes."""

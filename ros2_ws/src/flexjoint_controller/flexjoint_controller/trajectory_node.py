@@ -1,0 +1,95 @@
+"""Node `flexjoint_trajectory`: the desired hybrid trajectory (section 4 of the paper).
+
+Publishes /flexjoint/trajectory (flexjoint_msgs/HybridTrajectory) once, latched (RELIABLE, TRANSIENT_LOCAL,
+depth 1), with channels y1, y2 (the motion coordinates along the surface [m]) and lambda (the contact force
+[N]), segment times relative to t = 0. For each /flexjoint/state it publishes /flexjoint/reference
+(HybridReference: y^d, y^d', y^d'', lambda^d, lambda^d' at t_k = k h_s, step k, the state's stamp) while
+t_k <= duration_s. Parameters: flexjoint_core.parameters.TRAJECTORY.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from flexjoint_controller import conversions, topics
+from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_core import parameters
+from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.trajectory import FORCE_ORDER, MOTION_ORDER
+from flexjoint_msgs.msg import FlexJointState, HybridReference
+from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+
+NODE_NAME = "flexjoint_trajectory"
+
+
+def channel_names(motion_dim: int, force_dim: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """y1 .. y(n-m) and lambda (m = 1) or lambda1 .. lambdam."""
+    force = ("lambda",) if force_dim == 1 else tuple(f"lambda{j + 1}" for j in range(force_dim))
+    return tuple(f"y{i + 1}" for i in range(motion_dim)), force
+
+
+class TrajectoryNode(Node):
+    """The trajectory as a node. Raises ConfigError (and leaves no node behind) on a refused parameter."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        try:
+            self._configure()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _configure(self) -> None:
+        p = declare_and_validate(self, parameters.TRAJECTORY)
+        self.params = p
+        self._h = p["h_s"]
+        self._last_step = int(round(p["duration_s"] / self._h))
+        self.trajectory = build_trajectory(p)
+        motion_names, force_names = channel_names(self.trajectory.motion_dim, self.trajectory.force_dim)
+        self.trajectory_msg = conversions.trajectory_to_msg(
+            self.trajectory, motion_names=motion_names, force_names=force_names
+        )
+        self._yd = np.zeros((MOTION_ORDER + 1, self.trajectory.motion_dim))
+        self._ld = np.zeros((FORCE_ORDER + 1, self.trajectory.force_dim))
+        self._ref_msg = HybridReference()
+        self._traj_pub = self.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
+        self._ref_pub = self.create_publisher(HybridReference, topics.REFERENCE, topics.LOOP_QOS)
+        self.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
+        self._traj_pub.publish(self.trajectory_msg)
+        self.get_logger().info(
+            f"published the trajectory: motion {list(motion_names)}, force {list(force_names)}, "
+            f"end {self.trajectory.end_time_s:g} s"
+        )
+
+    def _on_state(self, msg: FlexJointState) -> None:
+        k = msg.step
+        if k > self._last_step:
+            return
+        t_s = k * self._h
+        yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
+        ld = self.trajectory.force_derivatives(t_s, out=self._ld)
+        self._ref_pub.publish(conversions.reference_msg(k, msg.header.stamp, yd, ld, self._ref_msg))
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = TrajectoryNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        exit_on_config_error(NODE_NAME, exc)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

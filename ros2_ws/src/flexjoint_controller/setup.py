@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = "flexjoint_controller"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "numpy"],
+    zip_safe=False,
+    maintainer="flexjoint developers",
+    maintainer_email="flexjoint@example.com",
+    description="ROS 2 nodes of the hybrid force/motion controller and the desired trajectory.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "controller_node = flexjoint_controller.controller_node:main",
+            "trajectory_node = flexjoint_controller.trajectory_node:main",
+        ],
+    },
+)

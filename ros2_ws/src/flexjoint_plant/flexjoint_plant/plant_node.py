@@ -1,0 +1,295 @@
+"""Node `flexjoint_plant`: the simulated constrained flexible-joint robot (eq 30, RK4, torque held over h).
+
+Per sample k = 0 .. N-1 (N = round(duration_s / h_s) + 1, as flexjoint_core.simulation.simulate) it publishes,
+in this order (the state last, because the controller steps on it):
+
+  /clock                     rosgraph_msgs/Clock          simulation time t_k = k h
+  /flexjoint/contact_wrench  geometry_msgs/WrenchStamped  lambda n in `world`: the force the end effector
+                                                          applies to the surface (n the plane's unit normal)
+  /joint_states              sensor_msgs/JointState       link side theta, theta_dot; URDF joint names
+  /flexjoint/state           flexjoint_msgs/FlexJointState theta, theta_dot, psi, psi_dot, true lambda
+
+and holds the torque of /flexjoint/torque (flexjoint_msgs/TorqueCommand) over [t_k, t_{k+1}]. QoS of all of
+them: RELIABLE, KEEP_LAST 100 (flexjoint_controller.topics).
+
+mode=lockstep: after sample k it waits for the TorqueCommand with step == k (others are ignored and counted),
+then advances; after timeout_s without it, it holds the last torque, counts a miss and advances. After the
+last sample it waits for its answer too, so every sample has a torque. Sample 0 is published after
+start_delay_s, once `wait_for_subscribers` torque publishers and state subscribers are matched, and once
+every subscriber and torque publisher the ROS graph already shows is matched (for at most
+SETTLE_TIMEOUT_S). Discovery note: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, Fast DDS connects a new
+participant to an older one only at the older one's next announcement (up to ~3 s later); a recorder that
+must see sample 0 is only guaranteed to by a start_delay_s of about 3 s.
+mode=realtime: a steady-clock timer of period h advances every tick, holding the latest torque (late ones
+too, never an older one); a tick whose latest torque does not answer the current sample counts as a miss.
+rclpy's executor does not sustain h = 1 ms on a small machine (ticks come late: the run is slower than
+real time); lockstep is the mode that reproduces simulate().
+
+The initial held torque is the static one, K (psi_0 - theta_0). At the end it logs a summary and the
+process exits 0; if the simulation diverges (non-finite state, singular constraint) it stops there, logs
+`FAILED: ...` and exits 1. Timers run on the steady clock; the node's own ROS clock is not used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from flexjoint_controller import conversions, topics
+from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_core import parameters
+from flexjoint_core.assembly import build_plant
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+
+NODE_NAME = "flexjoint_plant"
+START_POLL_S = 0.01  # how often the start condition is checked
+SETTLE_TIMEOUT_S = 1.0  # longest wait for graph-visible endpoints to match, once the start condition holds
+ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (Fast DDS acks on its
+#                      heartbeat, every few seconds: this only covers samples still being sent)
+PROGRESS_PARTS = 10  # progress lines per run
+
+
+class PlantNode(Node):
+    """The plant as a node; `finished` completes when the run is over.
+
+    Raises ConfigError (and leaves no node behind) when a parameter is refused.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        try:
+            self._configure()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # ------------------------------------------------------------------------------------ configure
+    def _configure(self) -> None:
+        p = declare_and_validate(self, parameters.PLANT)
+        self.params = p
+        setup = build_plant(p)
+        self._plant = setup.plant
+        self._state = setup.state0
+        self._robot = setup.robot
+        self._normal = np.array(setup.constraint.normal, dtype=float)
+        self._n, self._m = setup.robot.n, setup.constraint.m
+        self._h = p["h_s"]
+        self.steps = int(round(p["duration_s"] / self._h)) + 1
+        self._lockstep = p["mode"] == "lockstep"
+        self._timeout_s = p["timeout_s"]
+        self._start_delay_s = p["start_delay_s"]
+        self._wait_for = p["wait_for_subscribers"]
+        # the static torque of the initial equilibrium: K (psi_0 - theta_0)
+        self._held_torque = self._robot.K * (self._state.psi - self._state.theta)
+        try:
+            self._lam = self._plant.contact_force(self._state)
+        except np.linalg.LinAlgError as exc:  # e.g. a stretched arm: the constraint Jacobian vanishes
+            raise ConfigError(
+                "initial_pose_deg", np.degrees(self._state.theta).round(6).tolist(), f"a regular pose ({exc})"
+            ) from None
+
+        # messages, allocated once
+        self._clock_msg = ClockMsg()
+        self._wrench_msg = WrenchStamped()
+        self._joint_msg = conversions.joint_state_msg(0, self._state.theta, self._state.theta_dot,
+                                                      names=self._robot.joint_names)
+        self._state_msg = FlexJointState()
+
+        qos = topics.LOOP_QOS
+        self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, qos)
+        self._wrench_pub = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, qos)
+        self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, qos)
+        self._state_pub = self.create_publisher(FlexJointState, topics.STATE, qos)
+        self._torque_sub = self.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, qos)
+        self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
+
+        # run bookkeeping
+        self.k = 0  # index of the last published sample
+        self.misses = 0  # lockstep: timeouts; realtime: ticks without the answer to the current sample
+        self.ignored = 0  # torque commands not answering the current sample, or malformed
+        self.wall_time_s = math.nan
+        self.failure = ""  # why the run stopped early (the simulation diverged), "" if it did not
+        self._running = False
+        self._answered_step = -1  # step of the latest accepted torque
+        self._progress_every = max(1, math.ceil((self.steps - 1) / PROGRESS_PARTS))
+        self.finished = Future()
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._configured_at = time.monotonic()
+        self._settle_since = None
+        self._start_timer = self.create_timer(START_POLL_S, self._maybe_start, clock=steady)
+        self._timeout_timer = self.create_timer(
+            self._timeout_s, self._on_timeout, clock=steady, autostart=False
+        )
+        self._tick_timer = self.create_timer(self._h, self._on_tick, clock=steady, autostart=False)
+        self.get_logger().info(
+            f"configured: {self._n} joints {list(self._robot.joint_names)}, mode {p['mode']}, "
+            f"h {self._h:g} s, {self.steps} samples ({p['duration_s']:g} s), "
+            f"theta_0 {np.degrees(self._state.theta).round(3).tolist()} deg; "
+            f"waiting for {self._wait_for} torque publisher(s)"
+        )
+
+    # ------------------------------------------------------------------------------------ start
+    def _maybe_start(self) -> None:
+        if time.monotonic() - self._configured_at < self._start_delay_s:
+            return
+        if self._torque_sub.get_publisher_count() < self._wait_for:
+            return
+        if self._state_pub.get_subscription_count() < self._wait_for:
+            return
+        # then let discovery settle: every endpoint the graph shows on our topics should be matched
+        # (a late-joining participant's endpoints appear in the graph some ms before they match)
+        unmatched = self._unmatched_endpoints()
+        if unmatched:
+            if self._settle_since is None:
+                self._settle_since = time.monotonic()
+            if time.monotonic() - self._settle_since < SETTLE_TIMEOUT_S:
+                return
+            self.get_logger().warning(f"starting with unmatched endpoints (incompatible QoS?): {unmatched}")
+        self._start_timer.cancel()
+        self._running = True
+        self._wall0 = time.perf_counter()
+        self._publish_sample()
+        if self._lockstep:
+            self._timeout_timer.reset()
+        else:
+            self._tick_timer.reset()
+
+    def _unmatched_endpoints(self) -> list[str]:
+        out = [
+            pub.topic_name
+            for pub in self._sample_pubs
+            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name)
+        ]
+        if self._torque_sub.get_publisher_count() < self.count_publishers(topics.TORQUE):
+            out.append(topics.TORQUE)
+        return out
+
+    # ------------------------------------------------------------------------------------ per sample
+    def _publish_sample(self) -> None:
+        s, k, lam = self._state, self.k, self._lam
+        t_ns = conversions.sample_time_ns(k, self._h)
+        self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
+        self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
+        self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
+        self._state_pub.publish(
+            conversions.flexjoint_state_msg(
+                k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg
+            )
+        )
+        if k > 0 and (k % self._progress_every == 0 or k == self.steps - 1):
+            wall = time.perf_counter() - self._wall0
+            self.get_logger().info(
+                f"{100 * k // (self.steps - 1):3d}% sample {k}/{self.steps - 1} t {k * self._h:.3f} s, "
+                f"misses {self.misses}, {k / wall:.0f} steps/s"
+            )
+
+    def _advance(self, torque: np.ndarray) -> None:
+        """Hold `torque` over [t_k, t_{k+1}] and publish sample k+1, or finish after the last sample."""
+        self._held_torque = torque
+        if self.k >= self.steps - 1:
+            self._finish()
+            return
+        try:
+            state = self._plant.step(self._state, torque)
+            values = (state.theta, state.theta_dot, state.psi, state.psi_dot)
+            if not all(np.all(np.isfinite(v)) for v in values):
+                raise FloatingPointError("non-finite state")
+            lam = self._plant.contact_force(state)
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:
+            t_s = self.k * self._h
+            self.failure = f"the simulation diverged after sample {self.k} (t {t_s:.4f} s): {exc}"
+            self.get_logger().error(self.failure)
+            self._finish()
+            return
+        self._state, self._lam = state, lam
+        self.k += 1
+        self._publish_sample()
+
+    def _on_torque(self, msg: TorqueCommand) -> None:
+        # lockstep: only the answer to the current sample; realtime: the latest answer, late or not
+        wanted = msg.step == self.k if self._lockstep else self._answered_step < msg.step <= self.k
+        if not self._running or not wanted:
+            self.ignored += 1
+            return
+        try:
+            torque = conversions.torque_array(msg, self._n)
+        except ValueError as exc:
+            self.ignored += 1
+            self.get_logger().warning(f"ignored torque command: {exc}", throttle_duration_sec=1.0)
+            return
+        if self._lockstep:
+            self._advance(torque)
+            if self._running:
+                self._timeout_timer.reset()
+        else:
+            self._held_torque = torque
+            self._answered_step = msg.step
+
+    def _on_timeout(self) -> None:
+        if not self._running:
+            return
+        self.misses += 1
+        self.get_logger().warning(
+            f"no torque for sample {self.k} within {self._timeout_s:g} s: holding the last one "
+            f"({self.misses} misses)", throttle_duration_sec=1.0,
+        )
+        self._advance(self._held_torque)
+
+    def _on_tick(self) -> None:
+        if not self._running:
+            return
+        if self._answered_step != self.k:
+            self.misses += 1
+        self._advance(self._held_torque)
+
+    # ------------------------------------------------------------------------------------ end
+    def _finish(self) -> None:
+        self._running = False
+        self._timeout_timer.cancel()
+        self._tick_timer.cancel()
+        self.wall_time_s = time.perf_counter() - self._wall0
+        for pub in self._sample_pubs:
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        samples = self.k + 1
+        self.get_logger().info(
+            f"{'FAILED' if self.failure else 'done'}: {samples} samples, {self.misses} misses, "
+            f"{self.ignored} ignored commands, wall time {self.wall_time_s:.3f} s, "
+            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']})"
+        )
+        if not self.finished.done():
+            self.finished.set_result(True)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlantNode()
+        rclpy.spin_until_future_complete(node, node.finished)
+        if node.failure:
+            raise SystemExit(1)
+    except ConfigError as exc:
+        exit_on_config_error(NODE_NAME, exc)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

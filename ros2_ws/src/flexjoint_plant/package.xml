@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>flexjoint_plant</name>
+  <version>0.1.0</version>
+  <description>ROS 2 node flexjoint_plant: the simulated constrained flexible-joint robot, in lockstep with the controller or in wall-clock real time.</description>
+  <maintainer email="flexjoint@example.com">flexjoint developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>flexjoint_core</exec_depend>
+  <exec_depend>flexjoint_msgs</exec_depend>
+  <!-- message conversions, topic names and QoS, parameter declaration are shared with the controller -->
+  <exec_depend>flexjoint_controller</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,373 @@
+"""The plant, controller and trajectory nodes in one process (one executor, real DDS, lockstep) against the
+in-process reference `simulate()`; the trajectory message round trip; refused parameters (as subprocesses).
+
+Agreement: the ROS run performs the same floating-point operations in the same order as simulate() (the
+messages carry float64 exactly, t_k = k h on both sides, lambda = n . (lambda n) is exact for n = e_x), so
+theta, psi, torque and contact force agree to RTOL = 1e-12 relative (measured: bitwise equal).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+
+from flexjoint_controller import conversions, topics
+from flexjoint_controller.controller_node import ControllerNode
+from flexjoint_controller.trajectory_node import TrajectoryNode
+from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.simulation import load_params, scenario_path, simulate
+from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
+from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_plant.plant_node import PlantNode
+
+SCENARIO = "ideal"
+DURATION_S = 0.3
+RTOL = 1e-12
+ROOT = Path(__file__).resolve().parents[2]
+INSTALL = ROOT / "ros2_ws" / "install"
+
+
+def _overrides():
+    return {
+        "flexjoint_plant": {"duration_s": DURATION_S},
+        "flexjoint_trajectory": {"duration_s": DURATION_S},
+    }
+
+
+def _spin_until(executor, predicate, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def _controller_probe(context, overrides=()):
+    """A controller node on the scenario file, and a probe node with a state/wrench/trajectory publisher and a
+    torque/diagnostics subscriber."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    controller = ControllerNode(
+        cli_args=["--ros-args", "--params-file", str(scenario_path(SCENARIO))],
+        parameter_overrides=list(overrides),
+        context=context,
+    )
+    probe = rclpy.create_node("fj_test_probe", context=context)
+    got: dict[str, list] = {"torque": [], "diag": []}
+    probe.create_subscription(TorqueCommand, topics.TORQUE, got["torque"].append, topics.LOOP_QOS)
+    probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got["diag"].append, topics.DIAGNOSTICS_QOS)
+    pubs = {
+        "state": probe.create_publisher(FlexJointState, topics.STATE, topics.LOOP_QOS),
+        "wrench": probe.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, topics.LOOP_QOS),
+        "trajectory": probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS),
+    }
+    return controller, probe, pubs, got
+
+
+def _state_at_rest(step: int):
+    theta = np.radians([-30.0, 120.0, -150.0])
+    psi = theta + np.array([0.01, -0.02, 0.03])
+    zeros = np.zeros(3)
+    t_ns = step * 1_000_000
+    return theta, psi, conversions.flexjoint_state_msg(step, t_ns, theta, zeros, psi, zeros, [0.0])
+
+
+def test_holding_torque_before_the_trajectory():
+    """Without a trajectory the controller answers -K (theta - psi) and says WARN."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    controller, probe, pubs, got = _controller_probe(context)
+    try:
+        for node in (controller, probe):
+            executor.add_node(node)
+        assert _spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, 5.0)
+        theta, psi, state = _state_at_rest(5)
+        pubs["state"].publish(state)
+        assert _spin_until(executor, lambda: got["torque"] and got["diag"], 5.0)
+        assert got["torque"][0].step == 5
+        np.testing.assert_array_equal(got["torque"][0].torque, -controller._K * (theta - psi))
+        status = got["diag"][0].status[0]
+        assert status.level == DiagnosticStatus.WARN
+        values = {kv.key: kv.value for kv in status.values}
+        assert values["samples"] == "1" and values["trajectory"] == "none"
+    finally:
+        executor.shutdown()
+        for node in (controller, probe):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_failed_step_publishes_the_holding_torque_and_an_error():
+    """max_iterations = 1 with a tiny tolerance: eq (29) cannot converge; no controller torque goes out."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    overrides = [Parameter("max_iterations", value=1), Parameter("tolerance", value=1e-15)]
+    controller, probe, pubs, got = _controller_probe(context, overrides)
+    try:
+        for node in (controller, probe):
+            executor.add_node(node)
+        core = build_trajectory(load_params(SCENARIO)["flexjoint_trajectory"])
+        pubs["trajectory"].publish(conversions.trajectory_to_msg(core))
+        assert _spin_until(executor, lambda: controller.controller is not None, 5.0)
+        failed_steps = []
+        for step in range(4):  # from rest, z_1 = z_0 = 0 (bumpless start): the first step may converge
+            theta, psi, state = _state_at_rest(step)
+            normal = np.array([1.0, 0.0, 0.0])
+            pubs["wrench"].publish(conversions.contact_wrench_msg(step * 1_000_000, normal, [0.0]))
+            errors_before = controller.errors
+            pubs["state"].publish(state)
+            assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, 5.0)
+            if controller.errors > errors_before:
+                failed_steps.append(step)
+                np.testing.assert_array_equal(got["torque"][-1].torque, -controller._K * (theta - psi))
+        assert failed_steps and controller.holding == len(failed_steps)
+        def errors():
+            return [d.status[0] for d in got["diag"] if d.status[0].level == DiagnosticStatus.ERROR]
+
+        assert _spin_until(executor, errors, 5.0)
+        status = errors()[0]
+        values = {kv.key: kv.value for kv in status.values}
+        assert "did not converge" in values["last error"] and values["failed steps"] == "1"
+    finally:
+        executor.shutdown()
+        for node in (controller, probe):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_realtime_mode_runs_on_the_wall_clock():
+    """mode = realtime with h = 4 ms: the plant advances on its own timer; all samples are published.
+
+    The gains are scaled with h (alpha h, beta h as 50, 600 rad/s at 1 ms): at h = 4 ms the scenario's
+    alpha = 50, beta = 600 rad/s make the discrete loop unstable (simulate() fails at ~0.08 s too)."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
+    h = [Parameter("h_s", value=0.004), Parameter("duration_s", value=0.1)]
+    nodes = []
+    try:
+        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=h, context=context)
+        gains = [Parameter("gains.alpha_rad_s", value=[12.5]), Parameter("gains.beta_rad_s", value=[150.0])]
+        controller = ControllerNode(cli_args=params_file, parameter_overrides=h[:1] + gains, context=context)
+        nodes += [trajectory, controller]
+        for node in nodes:
+            executor.add_node(node)
+        assert _spin_until(executor, lambda: controller.controller is not None, 10.0)
+        plant = PlantNode(
+            cli_args=params_file,
+            parameter_overrides=h
+            + [Parameter("mode", value="realtime"), Parameter("wait_for_subscribers", value=1)],
+            context=context,
+        )
+        nodes.append(plant)
+        executor.add_node(plant)
+        executor.spin_until_future_complete(plant.finished, timeout_sec=10.0)
+        assert plant.finished.done() and not plant.failure
+        assert (plant.steps, plant.k) == (26, 25)
+        assert 0 <= plant.misses <= plant.steps
+        assert plant.wall_time_s >= 0.1 - 0.004  # the steady-clock timer paces the run
+        assert controller.samples >= plant.steps - plant.misses - 1
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture(scope="module")
+def lockstep_run():
+    """Run the three nodes on the scenario file with duration_s overridden; collect every sample."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    nodes = []
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
+        duration = [Parameter("duration_s", value=DURATION_S)]
+        got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench", "ref")}
+        collector = rclpy.create_node("fj_test_collector", context=context)
+        for msg_type, topic, key in (
+            (FlexJointState, topics.STATE, "state"),
+            (TorqueCommand, topics.TORQUE, "torque"),
+            (ControllerState, topics.CONTROLLER_STATE, "cs"),
+            (HybridReference, topics.REFERENCE, "ref"),
+        ):
+            collector.create_subscription(
+                msg_type, topic, lambda m, key=key: got[key].__setitem__(m.step, m), topics.LOOP_QOS
+            )
+        collector.create_subscription(
+            WrenchStamped,
+            topics.CONTACT_WRENCH,
+            lambda m: got["wrench"].__setitem__(conversions.stamp_ns(m.header.stamp), m),
+            topics.LOOP_QOS,
+        )
+        nodes.append(collector)
+        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=duration, context=context)
+        controller = ControllerNode(cli_args=params_file, context=context)
+        nodes += [trajectory, controller]
+        for node in nodes:
+            executor.add_node(node)
+        # the controller must hold the trajectory before sample 0, as in simulate()
+        assert _spin_until(executor, lambda: controller.controller is not None, 10.0), "no trajectory"
+        plant = PlantNode(
+            cli_args=params_file,
+            parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
+            context=context,
+        )
+        nodes.append(plant)
+        executor.add_node(plant)
+        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
+        assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
+        n_samples = plant.steps
+        keys = ("state", "torque", "cs", "ref")
+        _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), 5.0)
+        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples}
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_lockstep_run_is_complete(lockstep_run):
+    plant, steps = lockstep_run["plant"], lockstep_run["steps"]
+    assert steps == int(round(DURATION_S / 0.001)) + 1
+    assert plant.misses == 0 and plant.ignored == 0
+    got = lockstep_run["got"]
+    for key in ("state", "torque", "cs", "ref"):
+        assert sorted(got[key]) == list(range(steps)), key
+    controller = lockstep_run["controller"]
+    assert controller.holding == 0 and controller.errors == 0 and controller.rejected == 0
+    print(f"\nlockstep in one process: {steps} samples in {plant.wall_time_s:.3f} s = "
+          f"{steps / plant.wall_time_s:.0f} steps/s")
+
+
+def test_lockstep_matches_simulate(lockstep_run):
+    got, steps = lockstep_run["got"], lockstep_run["steps"]
+    ref = simulate(SCENARIO, _overrides())
+    assert ref.theta.shape[0] == steps
+    states = [got["state"][k] for k in range(steps)]
+    ros = {
+        "theta": np.array([s.theta for s in states]),
+        "psi": np.array([s.psi for s in states]),
+        "theta_dot": np.array([s.theta_dot for s in states]),
+        "contact_force": np.array([s.contact_force for s in states]),
+        "torque": np.array([got["torque"][k].torque for k in range(steps)]),
+        "lambda_used": np.array([got["cs"][k].lambda_used for k in range(steps)]),
+    }
+    worst = {}
+    for name, values in ros.items():
+        expected = getattr(ref, name)
+        scale = np.max(np.abs(expected))
+        worst[name] = float(np.max(np.abs(values - expected)) / scale)
+        np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * scale, err_msg=name)
+    print(f"\nmax |ROS - simulate| / max |simulate|: {worst}")
+    # the wrench carries the same force along the plane normal (1, 0, 0), stamped like the state
+    n = np.array([1.0, 0.0, 0.0])
+    for k, state in enumerate(states):
+        wrench = got["wrench"][conversions.stamp_ns(state.header.stamp)]
+        assert wrench.header.frame_id == "world"
+        assert conversions.normal_force(wrench, n)[0] == ref.contact_force[k, 0]
+        assert (wrench.wrench.force.y, wrench.wrench.force.z) == (0.0, 0.0)
+    # stamps are t_k = k h
+    assert [conversions.stamp_ns(s.header.stamp) for s in states] == [k * 1_000_000 for k in range(steps)]
+
+
+def test_reference_is_the_trajectory_at_the_state_times(lockstep_run):
+    got, steps = lockstep_run["got"], lockstep_run["steps"]
+    traj = build_trajectory(load_params(SCENARIO, _overrides())["flexjoint_trajectory"])
+    for k in (0, 1, 49, 50, 51, steps // 2, steps - 1):
+        msg = got["ref"][k]
+        yd = traj.motion_derivatives(k * 0.001)
+        ld = traj.force_derivatives(k * 0.001)
+        assert list(msg.y_desired) == list(yd[0]) and list(msg.y_desired_ddot) == list(yd[2])
+        assert list(msg.lambda_desired) == list(ld[0]) and list(msg.lambda_desired_dot) == list(ld[1])
+        assert msg.header.stamp == got["state"][k].header.stamp
+
+
+def test_trajectory_message_round_trip_equals_the_core_trajectory():
+    core = build_trajectory(load_params(SCENARIO)["flexjoint_trajectory"])
+    msg = conversions.trajectory_to_msg(core, motion_names=("y1", "y2"), force_names=("lambda",))
+    back = conversions.trajectory_from_msg(deserialize_message(serialize_message(msg), HybridTrajectoryMsg))
+    assert back.motion_names == ("y1", "y2") and back.force_names == ("lambda",)
+    assert [c.name for c in msg.motion] == ["y1", "y2"] and msg.force[0].name == "lambda"
+    times = np.concatenate([np.linspace(0.0, 0.7, 196), core.boundaries])  # 200 sample times
+    assert times.size == 200
+    for t in times:
+        np.testing.assert_array_equal(back.motion_derivatives(t), core.motion_derivatives(t))
+        np.testing.assert_array_equal(back.force_derivatives(t), core.force_derivatives(t))
+
+
+def test_trajectory_message_with_overlapping_or_unordered_segments_is_refused():
+    from flexjoint_core.exceptions import ConfigError
+
+    core = build_trajectory(load_params(SCENARIO)["flexjoint_trajectory"])
+    msg = conversions.trajectory_to_msg(core)
+    msg.motion[1].segments[1].start_time = 0.04  # overlaps segments[0] (ends at 0.05)
+    with pytest.raises(ConfigError, match=r"^motion\[1\]\.segments\[1\]\.start_time: .*overlap"):
+        conversions.trajectory_from_msg(msg)
+    msg = conversions.trajectory_to_msg(core)
+    msg.force[0].segments = list(reversed(msg.force[0].segments))
+    with pytest.raises(ConfigError, match=r"^force\[0\]\.segments\[\d\]\.(start_time|duration)"):
+        conversions.trajectory_from_msg(msg)
+    msg = conversions.trajectory_to_msg(core)
+    msg.motion[0].segments[0].kind = 7
+    with pytest.raises(ConfigError, match=r"^motion\[0\]\.segments\[0\]\.kind: got 7"):
+        conversions.trajectory_from_msg(msg)
+
+
+# (package, executable, -p assignment, parameter named in the error). A plain `-p name:=value` applies to
+# every node with lower precedence than the params file's node section, so node sections' parameters
+# are overridden as `-p node_name:name:=value`.
+BAD_PARAMETERS = [
+    ("flexjoint_plant", "plant_node", "h_s:=-1.0", "h_s"),
+    ("flexjoint_plant", "plant_node", "h_s:=-1", "h_s"),  # an integer for a double
+    ("flexjoint_plant", "plant_node", "initial_pose_deg:=[-30.0,120.0]", "initial_pose_deg"),
+    ("flexjoint_plant", "plant_node", "flexjoint_plant:mode:=fast", "mode"),
+    ("flexjoint_controller", "controller_node", "flexjoint_controller:force_source:=magic", "force_source"),
+    ("flexjoint_controller", "controller_node", "flexjoint_controller:gains.alpha_rad_s:=[50.0,60.0,70.0]",
+     "gains.alpha_rad_s"),
+    ("flexjoint_controller", "trajectory_node", "flexjoint_trajectory:trajectory.t_s:=0.0", "trajectory.t_s"),
+]
+
+
+def test_a_refused_parameter_exits_2_with_one_line_naming_it():
+    """The installed executables, started like `ros2 run`, all at once (each takes ~1 s to start)."""
+    env = dict(os.environ)
+    procs = []
+    for pkg, exe, assignment, name in BAD_PARAMETERS:
+        cmd = [str(INSTALL / pkg / "lib" / pkg / exe), "--ros-args", "--params-file",
+               str(scenario_path(SCENARIO)), "-p", assignment]
+        procs.append((assignment, name, exe, subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
+    try:
+        for assignment, name, exe, proc in procs:
+            out, err = proc.communicate(timeout=30)
+            lines = err.strip().splitlines()
+            assert proc.returncode == 2, (assignment, proc.returncode, err)
+            assert len(lines) == 1, (assignment, err)
+            node = "flexjoint_trajectory" if exe == "trajectory_node" else f"flexjoint_{exe.split('_')[0]}"
+            assert lines[0].startswith(f"{node}: {name}: got "), lines[0]
+            assert "accepted: " in lines[0] and "Traceback" not in err
+            assert out == ""
+    finally:  # a node that accepted its parameter would run forever
+        for *_, proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
