@@ -94,6 +94,7 @@ class CommandGenerator:
         self._levels = np.zeros((_N_LEVELS, self.c))
         self._F = np.zeros(self.c)
         self._started = False
+        self._next_time = 0.0
         self.jumped = np.zeros(self.c, dtype=bool)  # channels whose desired jumped at the last step
 
     def reset(self, t_s: float, u0: np.ndarray, u0_rate: np.ndarray | None = None) -> None:
@@ -112,13 +113,13 @@ class CommandGenerator:
         for i, b in enumerate(self._bounds):
             # boundaries at or before t_s are part of the start
             self._next_bound[i] = int(np.searchsorted(b, t_s + TIME_TOLERANCE_S, side="right"))
+        self._update_next_time()
         self._started = False
 
-    def _levels_of(self, e, e_dot, I, out) -> np.ndarray:
-        out[0] = e_dot
-        out[1] = e
-        out[2:] = I
-        return out
+    def _update_next_time(self) -> None:
+        """The earliest boundary still ahead on any channel (inf: none), so most steps skip the search."""
+        ahead = [float(b[j]) for b, j in zip(self._bounds, self._next_bound, strict=True) if j < len(b)]
+        self._next_time = min(ahead, default=float("inf"))
 
     def _jump(self, i: int, d_new: np.ndarray, d_old: np.ndarray) -> tuple[float, float]:
         """(Delta F, Delta F') of channel i for desired derivatives d_new instead of d_old at this sample.
@@ -170,7 +171,12 @@ class CommandGenerator:
         I[1] += h * I[0]
         I[2] += h * I[1]
         F = self._F
-        np.einsum("lc,lc->c", self.gains, self._levels_of(e, e_dot, I, self._levels), out=F)
+        L = self._levels
+        L[0] = e_dot
+        L[1] = e
+        L[2:] = I
+        np.multiply(self.gains, L, out=L)
+        L.sum(axis=0, out=F)
         F += desired[self._ff]
 
         if not self._started:
@@ -189,7 +195,7 @@ class CommandGenerator:
                 _, dF_rate = self._jump(i, d_new, d_old)
                 self.B[i] = -dF_rate
                 jumped[i] = True
-        else:
+        elif t_k + TIME_TOLERANCE_S >= self._next_time:
             tol = t_k + TIME_TOLERANCE_S
             for i, b in enumerate(self._bounds):
                 j = self._next_bound[i]
@@ -203,6 +209,7 @@ class CommandGenerator:
                     self.A[i] += -dF + dF_rate * (t_k - self.t0)
                     self.B[i] -= dF_rate
                     jumped[i] = True
+            self._update_next_time()
         self.t_prev = t_k
         u_new = self.A + self.B * (t_k - self.t0) + F
         self.u_rate[:] = (u_new - self.u) / h

@@ -161,6 +161,10 @@ class ImplicitInverseDynamicsController:
         self._b = np.zeros(n)
         self._z_rows = np.zeros(n)  # [0; z_{k+1}]
         self._lu = eigenpy.PartialPivLU(np.eye(n))  # small dense solves: ~10x cheaper than numpy.linalg.solve
+        # surfaces affine in the end point (planes): R = W J and R' = W J' per iterate, W fixed
+        self._W = None
+        if hasattr(constraint, "affine") and hasattr(task, "affine"):
+            self._W = np.ascontiguousarray(np.vstack([constraint.affine(0.0)[0], task.affine(0.0)[0]]))
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
         self._zeros_m = np.zeros(m)
@@ -183,6 +187,25 @@ class ImplicitInverseDynamicsController:
         kin = self.model.point_kinematics(theta, theta_dot)
         if self.constraint.evaluate(kin, t_s, self._g) is not self._g or self.task.evaluate(kin, t_s, self._y) is not self._y:
             raise TypeError("constraint/task evaluate() must fill the given out buffers in place")
+
+    def _evaluate_rows(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
+        """R = [E; P] and R' = [E'; P'] at (theta, theta_dot) (and the rate terms at t_s): the iterate's needs."""
+        W = self._W
+        if W is None:
+            self._evaluate_maps(theta, theta_dot, t_s)
+            return
+        J, J_dot = self.model.jacobians(theta, theta_dot)
+        np.dot(W, J, out=self._R)
+        np.dot(W, J_dot, out=self._R_dot)
+
+    def _affine_rates(self, t_s: float) -> None:
+        m = self.m
+        _, _, c_dot, c_ddot = self.constraint.affine(t_s)
+        self._rate[:m] = c_dot
+        self._rate_dot[:m] = c_ddot
+        _, _, c_dot, c_ddot = self.task.affine(t_s)
+        self._rate[m:] = c_dot
+        self._rate_dot[m:] = c_ddot
 
     def _solve(self, A: np.ndarray, b: np.ndarray) -> np.ndarray:
         lu = self._lu
@@ -299,6 +322,8 @@ class ImplicitInverseDynamicsController:
         A, b, R, R_dot, z_rows = self._A, self._b, self._R, self._R_dot, self._z_rows
         z_rows[m:] = z_next
         inv_h = 1.0 / h
+        if self._W is not None:
+            self._affine_rates(t_next)  # G', H' at t_{k+1}: the same for every iterate
         if cfg.warm_start and self._increment_prev is not None:
             v = theta_dot + self._increment_prev  # repeat the last step's increment theta'_{k+1} - theta'_k
         else:
@@ -306,7 +331,7 @@ class ImplicitInverseDynamicsController:
         residual = math.inf
         iterations = 0
         for iterations in range(1, cfg.max_iterations + 1):  # noqa: B007 (the count is used after the loop)
-            self._evaluate_maps(theta + h * v, v, t_next)
+            self._evaluate_rows(theta + h * v, v, t_next)
             np.multiply(R, inv_h, out=A)
             A += R_dot  # [E/h + E'; P/h + P']
             np.dot(R, theta_dot, out=b)

@@ -180,6 +180,16 @@ class RobotModel:
         x = data.oMf[fid].translation.copy()  # the attribute is a view into data
         return PointKinematics(x, J @ theta_dot, J, J_dot)
 
+    def jacobians(self, theta: np.ndarray, theta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """J and J_dot (3, n) of the end point in the world frame only (cheaper than point_kinematics)."""
+        model, data, fid = self.pin_model, self.pin_data, self._frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, theta, theta_dot)
+        pin.updateFramePlacement(model, data, fid)
+        return (
+            pin.getFrameJacobian(model, data, fid, self._lwa)[:3],
+            pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[:3],
+        )
+
     def end_point(self, theta: np.ndarray) -> np.ndarray:
         """x = phi(theta) (3,) [m] only (cheaper than point_kinematics)."""
         pin.forwardKinematics(self.pin_model, self.pin_data, theta)

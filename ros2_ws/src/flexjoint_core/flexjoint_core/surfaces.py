@@ -74,6 +74,18 @@ class ConstraintModel(Protocol):
         ...
 
 
+class AffinePointMap(Protocol):
+    """Optional: a map affine in the end point, c = W x + c(t), e.g. a plane or plane coordinates.
+
+    A controller may then form E, P = W J and their rates with one product per iterate instead of calling
+    evaluate(); constraints and tasks without `affine` go through evaluate().
+    """
+
+    def affine(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(W (rows, 3), c(t), c'(t), c''(t))."""
+        ...
+
+
 class TaskModel(Protocol):
     """Independent end-point coordinates along the surface y = h(x, t) (eq 5a); dim = n - m rows."""
 
@@ -145,6 +157,11 @@ class PlaneConstraint:
         np.dot(nrm, kin.J_dot, out=out.jac_dot[0])
         out.rate_dot[0] = 0.0
         return out
+
+    def affine(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """g = W x + c(t): (W (1, 3), c, c', c'') at t; E = W J, G = c', E_dot = W J_dot, G_dot = c''."""
+        c = -(self.offset_m + self.offset_rate_m_s * t)
+        return self.normal[None, :], np.array([c]), np.array([-self.offset_rate_m_s]), np.zeros(1)
 
 
 class SphereConstraint:
@@ -221,6 +238,11 @@ class PlaneCoordinatesTask:
         np.dot(bt, kin.J_dot, out=out.jac_dot)
         out.rate_dot[:] = 0.0
         return out
+
+    def affine(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """y = W x + c(t): (W = basis^T (k, 3), c, c', c'') at t (all c terms zero)."""
+        z = np.zeros(self.dim)
+        return self.basis_t, z, z, z
 
 
 def paper_plane_task(
