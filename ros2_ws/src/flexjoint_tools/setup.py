@@ -19,6 +19,8 @@ setup(
     entry_points={
         "console_scripts": [
             "recorder = flexjoint_tools.recorder:main",
+            "report = flexjoint_tools.report:main",
+            "sampling_study = flexjoint_tools.sampling_study:main",
         ],
     },
 )

@@ -1,0 +1,273 @@
+"""One recorded run as aligned numpy arrays: the bag of results/<scenario>/ plus what lies beside it.
+
+`load_run(results_dir, scenario)` reads results/<scenario>/bag (flexjoint_tools.bag_reader, messages decoded
+from the schemas in the file) and pairs, by sample index k (the `step` field), the plant's
+/flexjoint/state, the controller's /flexjoint/controller_state and the applied /flexjoint/torque. The
+run's wall time and missed deadlines come from the best source present:
+
+  1. the plant's log results/<scenario>/logs/plant.log, line "done: N samples, M misses, ... wall time X s"
+     (the plant measures its own loop from sample 0 to the last answer);
+  2. /diagnostics of the plant (a DiagnosticStatus named flexjoint_plant with "wall time" / "misses" values);
+  3. the bag itself: the log-time span of /flexjoint/state [s], and as misses the state samples no recorded
+     TorqueCommand answers.
+
+Scenario parameters: the bag's metadata.yaml custom_data (keys `params_file` or `parameters`) if it has
+them, else the scenario's parameter file config/<scenario>.yaml (flexjoint_core's packaged copy).
+No rclpy import.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from flexjoint_tools.bag_reader import read_bag
+
+__all__ = [
+    "STATE_TOPIC",
+    "CONTROLLER_STATE_TOPIC",
+    "TORQUE_TOPIC",
+    "DIAGNOSTICS_TOPIC",
+    "MissingTopicError",
+    "RunTiming",
+    "RunData",
+    "load_run",
+    "run_timing",
+    "scenario_params",
+]
+
+STATE_TOPIC = "/flexjoint/state"
+CONTROLLER_STATE_TOPIC = "/flexjoint/controller_state"
+TORQUE_TOPIC = "/flexjoint/torque"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+ORIGIN_FILE = "bag_origin.txt"
+_PLANT_DONE = re.compile(r"done: (\d+) samples, (\d+) misses.*?wall time ([0-9.eE+-]+) s")
+
+
+class MissingTopicError(LookupError):
+    """The bag at `bag_dir` has no messages on `topic`, which the report needs."""
+
+    def __init__(self, bag_dir: Path | str, topic: str, type_name: str, present: list[str]):
+        self.bag_dir = str(bag_dir)
+        self.topic = topic
+        self.type_name = type_name
+        self.present = present
+        super().__init__(
+            f"{self.bag_dir}: no messages on {topic} ({type_name}), which the report needs; "
+            f"topics with messages: {', '.join(present) or 'none'}"
+        )
+
+
+@dataclass
+class RunTiming:
+    """Wall time [s] of the run and missed deadlines, with the source they were taken from."""
+
+    wall_time_s: float
+    deadline_misses: int
+    source: str  # "plant log", "plant /diagnostics" or "bag wall-clock span"
+    detail: str = ""
+
+
+@dataclass
+class RunData:
+    """Samples k present both as a plant state and as a controller state, in step order.
+
+    Arrays: one row per sample. `torque` is the applied command (TorqueCommand; the ControllerState's torque
+    where a command is missing).
+    """
+
+    scenario: str
+    bag_dir: Path
+    step: np.ndarray
+    t: np.ndarray  # state stamp t_k [s]
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    psi: np.ndarray
+    psi_dot: np.ndarray
+    contact_force: np.ndarray  # the plant's true lambda [N]
+    y: np.ndarray
+    y_dot: np.ndarray
+    y_desired: np.ndarray
+    lambda_used: np.ndarray
+    lambda_desired: np.ndarray
+    z: np.ndarray
+    gamma: np.ndarray
+    torque: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+    compute_time_s: np.ndarray
+    force_source: str
+    state_log_time_ns: np.ndarray
+    counts: dict[str, int]  # messages per topic in the bag
+    unpaired: dict[str, int]  # state samples without a message of that topic
+    duplicates: int
+    diagnostics: list[tuple[int, dict[str, Any]]] = field(default_factory=list)  # (log ns, status dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+    origin: str = "ROS nodes (scripts/run_demo.sh)"
+
+
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _by_step(messages: list[tuple[int, Any]]) -> tuple[dict[int, tuple[int, Any]], int]:
+    out: dict[int, tuple[int, Any]] = {}
+    duplicates = 0
+    for log_ns, msg in messages:
+        if int(msg.step) in out:
+            duplicates += 1
+            continue
+        out[int(msg.step)] = (log_ns, msg)
+    return out, duplicates
+
+
+def _rows(msgs: list[Any], name: str) -> np.ndarray:
+    return np.array([list(getattr(m, name)) for m in msgs], dtype=float)
+
+
+def _require(bag: dict, bag_dir: Path, topic: str, type_name: str) -> list:
+    messages = bag.get(topic) or []
+    if not messages:
+        raise MissingTopicError(bag_dir, topic, type_name, sorted(t for t, v in bag.items() if v))
+    return messages
+
+
+def load_run(results_dir: str | Path, scenario: str) -> RunData:
+    """Read results_dir/<scenario>/bag into a RunData.
+
+    Raises:
+        FileNotFoundError: no bag there.
+        MissingTopicError: /flexjoint/state or /flexjoint/controller_state has no messages.
+    """
+    root = Path(results_dir) / scenario
+    bag_dir = root / "bag"
+    bag = read_bag(bag_dir)
+    states, dup_s = _by_step(_require(bag, bag_dir, STATE_TOPIC, "flexjoint_msgs/msg/FlexJointState"))
+    cstates, dup_c = _by_step(
+        _require(bag, bag_dir, CONTROLLER_STATE_TOPIC, "flexjoint_msgs/msg/ControllerState")
+    )
+    torques, dup_t = _by_step(bag.get(TORQUE_TOPIC) or [])
+    steps = sorted(set(states) & set(cstates))
+    if not steps:
+        raise MissingTopicError(
+            bag_dir,
+            CONTROLLER_STATE_TOPIC,
+            "flexjoint_msgs/msg/ControllerState for the recorded state steps",
+            sorted(t for t, v in bag.items() if v),
+        )
+    s_msgs = [states[k][1] for k in steps]
+    c_msgs = [cstates[k][1] for k in steps]
+    torque = np.array(
+        [list(torques[k][1].torque) if k in torques else list(cstates[k][1].torque) for k in steps],
+        dtype=float,
+    )
+    sources = {str(m.force_source) for m in c_msgs}
+    diagnostics = []
+    for log_ns, msg in bag.get(DIAGNOSTICS_TOPIC) or []:
+        for status in msg.status:
+            values = {str(kv.key): str(kv.value) for kv in status.values}
+            diagnostics.append(
+                (
+                    log_ns,
+                    {
+                        "name": str(status.name),
+                        "level": status.level,
+                        "message": str(status.message),
+                        "values": values,
+                    },
+                )
+            )
+    metadata = {}
+    meta_path = bag_dir / "metadata.yaml"
+    if meta_path.is_file():
+        metadata = (yaml.safe_load(meta_path.read_text()) or {}).get("rosbag2_bagfile_information", {}) or {}
+    origin_path = root / ORIGIN_FILE
+    return RunData(
+        scenario=scenario,
+        bag_dir=bag_dir,
+        step=np.array(steps, dtype=np.int64),
+        t=np.array([_stamp_s(m) for m in s_msgs]),
+        theta=_rows(s_msgs, "theta"),
+        theta_dot=_rows(s_msgs, "theta_dot"),
+        psi=_rows(s_msgs, "psi"),
+        psi_dot=_rows(s_msgs, "psi_dot"),
+        contact_force=_rows(s_msgs, "contact_force"),
+        y=_rows(c_msgs, "y"),
+        y_dot=_rows(c_msgs, "y_dot"),
+        y_desired=_rows(c_msgs, "y_desired"),
+        lambda_used=_rows(c_msgs, "lambda_used"),
+        lambda_desired=_rows(c_msgs, "lambda_desired"),
+        z=_rows(c_msgs, "z"),
+        gamma=_rows(c_msgs, "gamma"),
+        torque=torque,
+        iterations=np.array([int(m.iterations) for m in c_msgs], dtype=np.int64),
+        residual=np.array([float(m.residual) for m in c_msgs]),
+        compute_time_s=np.array([float(m.compute_time) for m in c_msgs]),
+        force_source=",".join(sorted(sources)),
+        state_log_time_ns=np.array([states[k][0] for k in steps], dtype=np.int64),
+        counts={t: len(v) for t, v in bag.items()},
+        unpaired={
+            CONTROLLER_STATE_TOPIC: len(set(states) - set(cstates)),
+            TORQUE_TOPIC: len(set(states) - set(torques)),
+        },
+        duplicates=dup_s + dup_c + dup_t,
+        diagnostics=diagnostics,
+        metadata=metadata,
+        origin=origin_path.read_text().strip()
+        if origin_path.is_file()
+        else "ROS nodes (scripts/run_demo.sh)",
+    )
+
+
+def run_timing(results_dir: str | Path, run: RunData) -> RunTiming:
+    """Wall time and missed deadlines from the best source present (module docstring)."""
+    log = Path(results_dir) / run.scenario / "logs" / "plant.log"
+    if log.is_file():
+        found = _PLANT_DONE.findall(log.read_text(errors="replace"))
+        if found:
+            samples, misses, wall = found[-1]
+            return RunTiming(float(wall), int(misses), "plant log", f"{log.name}: {samples} samples")
+    for _, status in reversed(run.diagnostics):
+        values = status["values"]
+        if status["name"].endswith("flexjoint_plant") and "wall time" in values and "misses" in values:
+            try:
+                return RunTiming(float(values["wall time"]), int(values["misses"]), "plant /diagnostics")
+            except ValueError:
+                break
+    span = float(run.state_log_time_ns[-1] - run.state_log_time_ns[0]) * 1e-9 if len(run.step) > 1 else 0.0
+    return RunTiming(
+        span,
+        int(run.unpaired[TORQUE_TOPIC]),
+        "bag wall-clock span",
+        "log-time span of /flexjoint/state; misses: states without a recorded TorqueCommand",
+    )
+
+
+def scenario_params(run: RunData, config_dir: str | Path | None = None) -> tuple[dict[str, dict], str]:
+    """Validated node parameters of the run's scenario and where they came from.
+
+    The bag metadata's custom_data (`params_file`: a path, or `parameters`: the file's YAML text) wins;
+    otherwise config_dir/<scenario>.yaml (default: flexjoint_core's packaged config directory).
+    """
+    from flexjoint_core.simulation import load_params, scenario_path
+
+    custom = run.metadata.get("custom_data") or {}
+    if isinstance(custom, dict):
+        if custom.get("params_file") and Path(custom["params_file"]).is_file():
+            return load_params(Path(custom["params_file"])), f"bag metadata: {custom['params_file']}"
+        if custom.get("parameters"):
+            import tempfile
+
+            with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+                f.write(str(custom["parameters"]))
+            try:
+                return load_params(Path(f.name)), "bag metadata: parameters"
+            finally:
+                Path(f.name).unlink(missing_ok=True)
+    path = Path(config_dir) / f"{run.scenario}.yaml" if config_dir else scenario_path(run.scenario)
+    return load_params(path), f"config/{path.name}"

@@ -1,0 +1,500 @@
+"""The sampling-time claim of section 4, tested: how large may h be before the control fails?
+
+The paper: "As long as the sampling frequency is chosen to be not less than about ten times the largest of
+the closed-loop natural frequencies, the algorithm is not sensitive to the size of the time step", i.e.
+2 pi / h >= 10 omega_max, h <= h_rule = 2 pi / (10 omega_max). With alpha = 50 and beta = 600 rad/s the
+largest closed-loop natural frequency is the force loop's, omega_max = beta (gains.closed_loop_poles).
+
+The study runs the `ideal` scenario for 1 s at increasing h (GRID_MS), each series until it fails, then
+bisects between the last good and the first failed h. A run fails on a ConvergenceError of eq (29),
+non-finite numbers, or divergence (|y^d - y| > DIVERGENCE_M = 0.1 m, or |lambda^d - lambda| >
+DIVERGENCE_N = 100 N: near the limit the force loop oscillates with growing amplitude for a while before
+eq (29) stops converging). Series: beta = 600 rad/s (the paper) and
+300 rad/s (does the limit scale with omega_max?), both with the measured force, and beta = 600 rad/s with
+the paper's literal force source (lambda_used = Gamma), whose force loop is a pure discrete recursion with
+a stability limit computable in closed form (force_loop_limit_h), and beta = 600 rad/s with the integral
+terms (the 3rd-order ITAE force set, whose recursion is stable only up to a smaller h), once without model
+error and once in the paper's Figs 7-9 setting (model_error_integral).
+
+The runs are in process (flexjoint_core.assembly builds the same plant and controller as the nodes; the
+loop is that of flexjoint_core.simulation.simulate, stopped at a failure so that the errors up to it are
+kept): the study needs some forty runs, which over ROS would take many minutes.
+
+    python -m flexjoint_tools.sampling_study [--results results] [--jobs 2]
+
+writes results/sampling_study.json and results/sampling_study.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "GRID_MS",
+    "SERIES",
+    "DIVERGENCE_M",
+    "run_case",
+    "force_loop_limit_h",
+    "force_loop_spectral_radius",
+    "run_series",
+    "run_study",
+    "plot_study",
+    "main",
+]
+
+GRID_MS = (0.5, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.5, 3.0, 3.5, 4.0)
+SERIES = (
+    {"beta_rad_s": 600.0, "force_source": "measured", "integral": False},
+    {"beta_rad_s": 300.0, "force_source": "measured", "integral": False},
+    {"beta_rad_s": 600.0, "force_source": "consistent", "integral": False},
+    {"beta_rad_s": 600.0, "force_source": "measured", "integral": True},
+    {"beta_rad_s": 600.0, "force_source": "measured", "integral": True, "scenario": "model_error_integral"},
+)
+DIVERGENCE_M = 0.1
+DIVERGENCE_N = 100.0  # force error beyond which a run has lost the contact force [N] (2x the 50 N plateau)
+DURATION_S = 1.0
+SCENARIO = "ideal"
+BISECT_RESOLUTION_S = 2.5e-5  # stop bisecting when the bracket is narrower than this [s]
+SETTLED_FROM_S = 0.15
+
+
+def _params(
+    h_s: float,
+    beta: float,
+    force_source: str,
+    duration_s: float,
+    scenario: str,
+    integral: bool = False,
+    controller: dict[str, Any] | None = None,
+):
+    from flexjoint_core.simulation import load_params
+
+    overrides = {
+        "flexjoint_plant": {"h_s": h_s, "duration_s": duration_s},
+        "flexjoint_controller": {
+            "h_s": h_s,
+            "gains.beta_rad_s": [beta],
+            "force_source": force_source,
+            "gains.integral": integral,
+            **(controller or {}),
+        },
+        "flexjoint_trajectory": {"h_s": h_s, "duration_s": duration_s},
+    }
+    return load_params(scenario, overrides)
+
+
+def _gains(params):
+    from flexjoint_core.assembly import build_gains
+
+    cp = params["flexjoint_controller"]
+    return build_gains(cp, 2, 1)
+
+
+def omega_max(beta: float, integral: bool = False, scenario: str = SCENARIO) -> float:
+    """Largest closed-loop natural frequency [rad/s] of the scenario's gains with this beta."""
+    from flexjoint_core.gains import closed_loop_poles
+
+    gains = _gains(_params(1e-3, beta, "measured", 1.0, scenario, integral))
+    return closed_loop_poles(gains).max_natural_frequency_rad_s
+
+
+def force_loop_limit_h(B: np.ndarray, integral: bool, h_max: float = 0.02) -> float:
+    """Largest h [s] at which the force command recursion with lambda_k = Gamma_k is stable.
+
+    With lambda_used = Gamma_k (the consistent force source) eq (23) as discretised in the command generator
+    (I1_k = I1_{k-1} + h e_k, I2_k = I2_{k-1} + h I1_k, ..., Gamma_{k+1} = lambda^d + B1 I1_k + B2 I2_k
+    + B3 I3_k, e_k = lambda^d - Gamma_k) has, with q = h z / (z - 1), the characteristic equation
+    z = -(B1 q + B2 q^2 + B3 q^3), i.e.
+        (z - 1)^2 + B1 h (z - 1) + B2 h^2 z = 0                                      (B3 = 0)
+        (z - 1)^3 + B1 h (z - 1)^2 + B2 h^2 z (z - 1) + B3 h^3 z^2 = 0               (with B3).
+    For the ITAE_2 gains B1 = 1.4 beta, B2 = beta^2 the Jury conditions give beta h < 1.041.
+    """
+    b1, b2, b3 = (float(v) for v in np.asarray(B, dtype=float).ravel()[:3])
+
+    def stable(h: float) -> bool:
+        return force_loop_spectral_radius(b1, b2, b3, integral, h) < 1.0
+
+    lo, hi = 1e-7, h_max
+    if not stable(lo):
+        return 0.0
+    if stable(hi):
+        return hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def force_loop_spectral_radius(b1: float, b2: float, b3: float, integral: bool, h: float) -> float:
+    """Largest root modulus of the characteristic polynomial of force_loop_limit_h at h."""
+    zm1 = np.array([1.0, -1.0])
+    z = np.array([1.0, 0.0])
+    if integral:
+        terms = (
+            np.polymul(np.polymul(zm1, zm1), zm1),
+            b1 * h * np.polymul(zm1, zm1),
+            b2 * h**2 * np.polymul(z, zm1),
+            np.array([b3 * h**3, 0.0, 0.0]),
+        )
+    else:
+        terms = (np.polymul(zm1, zm1), b1 * h * zm1, b2 * h**2 * z)
+    poly = np.zeros(1)
+    for t in terms:
+        poly = np.polyadd(poly, t)
+    return float(np.max(np.abs(np.roots(poly))))
+
+
+def run_case(
+    h_s: float,
+    beta: float,
+    force_source: str = "measured",
+    integral: bool = False,
+    duration_s: float = DURATION_S,
+    scenario: str = SCENARIO,
+    divergence_m: float = DIVERGENCE_M,
+    divergence_n: float = DIVERGENCE_N,
+    controller_overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """One closed-loop run (the loop of flexjoint_core.simulation.simulate), stopped at the first failure.
+
+    Returns a JSON-ready dict: status ok | convergence_error | diverged | non_finite, where and why it
+    failed, and the errors up to the end or the failure.
+    """
+    from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+    from flexjoint_core.exceptions import ConvergenceError
+
+    params = _params(h_s, beta, force_source, duration_s, scenario, integral, controller_overrides)
+    pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
+    setup = build_plant(pp)
+    controller = build_controller(cp, build_trajectory(tp))
+    plant, state = setup.plant, setup.state0
+    steps = int(round(pp["duration_s"] / h_s)) + 1
+    e = np.full(steps, np.nan)
+    ef = np.full(steps, np.nan)
+    iterations = np.zeros(steps, dtype=int)
+    torque_max = 0.0
+    status, message, k_fail = "ok", "", None
+    wall0 = time.perf_counter()
+    controller.reset(0.0, state.theta, state.theta_dot, plant.contact_force(state))
+    for k in range(steps):
+        lam = plant.contact_force(state)
+        try:
+            res = controller.step(k, k * h_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam)
+        except ConvergenceError as exc:
+            status, message, k_fail = "convergence_error", str(exc), k
+            break
+        except ValueError as exc:
+            status, message, k_fail = "non_finite", str(exc), k
+            break
+        e[k] = float(np.linalg.norm(res.y_desired - res.y))
+        ef[k] = float(np.linalg.norm(res.lambda_desired - lam))
+        iterations[k] = res.iterations
+        if not (np.all(np.isfinite(res.torque)) and math.isfinite(e[k]) and math.isfinite(ef[k])):
+            status, message, k_fail = "non_finite", f"non-finite value at step {k}", k
+            break
+        torque_max = max(torque_max, float(np.max(np.abs(res.torque))))
+        if e[k] > divergence_m:
+            status, message, k_fail = (
+                "diverged",
+                f"|y^d - y| = {e[k]:.3g} m > {divergence_m:g} m at step {k}",
+                k,
+            )
+            break
+        if ef[k] > divergence_n:
+            status, message = (
+                "diverged",
+                f"|lambda^d - lambda| = {ef[k]:.3g} N > {divergence_n:g} N at step {k}",
+            )
+            k_fail = k
+            break
+        if k + 1 < steps:
+            try:
+                state = plant.step(state, res.torque)
+            except ValueError as exc:
+                status, message, k_fail = "non_finite", str(exc), k
+                break
+    t = np.arange(steps) * h_s
+    done = np.isfinite(e)
+    settled = done & (t >= SETTLED_FROM_S)
+
+    def peak(x, mask):
+        return float(np.max(x[mask])) if mask.any() else None
+
+    return {
+        "h_s": h_s,
+        "beta_rad_s": beta,
+        "force_source": force_source,
+        "integral": integral,
+        "scenario": scenario,
+        "controller_overrides": dict(controller_overrides or {}),
+        "status": status,
+        "message": message,
+        "failure_step": k_fail,
+        "failure_time_s": None if k_fail is None else k_fail * h_s,
+        "max_position_error_m": peak(e, settled),
+        "max_force_error_n": peak(ef, settled),
+        "max_position_error_all_m": peak(e, done),
+        "max_force_error_all_n": peak(ef, done),
+        "final_position_error_m": float(e[done][-1]) if done.any() else None,
+        "final_force_error_n": float(ef[done][-1]) if done.any() else None,
+        "max_abs_torque_nm": torque_max,
+        "iterations_max": int(iterations.max()),
+        "samples": int(done.sum()),
+        "wall_time_s": time.perf_counter() - wall0,
+    }
+
+
+def run_series(
+    beta: float, force_source: str, integral: bool = False, grid_ms=GRID_MS, scenario: str = SCENARIO, **kw
+) -> dict[str, Any]:
+    """One series: the grid in increasing h until the first failure (and one more grid point to confirm),
+    then bisection between the last good and the first failed h."""
+    runs: list[dict[str, Any]] = []
+    last_ok = first_fail = None
+    grid = [g * 1e-3 for g in grid_ms]
+    confirm = False
+    for h in grid:
+        r = run_case(h, beta, force_source, integral, scenario=scenario, **kw)
+        runs.append(r)
+        if r["status"] == "ok":
+            if first_fail is None:
+                last_ok = h
+        elif first_fail is None:
+            first_fail = h
+            confirm = True
+            continue
+        if confirm:
+            break
+    if last_ok is not None and first_fail is not None:
+        lo, hi = last_ok, first_fail
+        while hi - lo > BISECT_RESOLUTION_S:
+            mid = 0.5 * (lo + hi)
+            r = run_case(mid, beta, force_source, integral, scenario=scenario, **kw)
+            runs.append(r)
+            lo, hi = (mid, hi) if r["status"] == "ok" else (lo, mid)
+        last_ok, first_fail = lo, hi
+    params = _params(1e-3, beta, force_source, 1.0, scenario, integral)
+    gains = _gains(params)
+    w = omega_max(beta, integral, scenario)
+    return {
+        "scenario": scenario,
+        "beta_rad_s": beta,
+        "alpha_rad_s": params["flexjoint_controller"]["gains.alpha_rad_s"],
+        "integral": bool(params["flexjoint_controller"]["gains.integral"]),
+        "force_source": force_source,
+        "omega_max_rad_s": w,
+        "rule_h_s": 2 * math.pi / (10 * w),
+        "force_loop_bound_h_s": force_loop_limit_h(gains.B[:, 0], gains.integral),
+        "last_ok_h_s": last_ok,
+        "first_fail_h_s": first_fail,
+        "runs": sorted(runs, key=lambda r: r["h_s"]),
+    }
+
+
+MODEL_ERROR_VARIANTS = (
+    {
+        "model_error.mass_scale": 1.0,
+        "model_error.stiffness_scale": 1.0,
+        "model_error.rotor_inertia_scale": 1.0,
+    },
+    {
+        "model_error.mass_scale": 1.2,
+        "model_error.stiffness_scale": 1.0,
+        "model_error.rotor_inertia_scale": 1.0,
+    },
+    {
+        "model_error.mass_scale": 1.0,
+        "model_error.stiffness_scale": 1.2,
+        "model_error.rotor_inertia_scale": 1.0,
+    },
+    {
+        "model_error.mass_scale": 1.0,
+        "model_error.stiffness_scale": 1.0,
+        "model_error.rotor_inertia_scale": 1.2,
+    },
+    {
+        "model_error.mass_scale": 1.2,
+        "model_error.stiffness_scale": 1.2,
+        "model_error.rotor_inertia_scale": 1.2,
+    },
+    {
+        "model_error.mass_scale": 0.9,
+        "model_error.stiffness_scale": 0.9,
+        "model_error.rotor_inertia_scale": 0.9,
+    },
+)
+
+
+def model_error_variants(h_s: float = 1e-3, beta: float = 600.0) -> list[dict[str, Any]]:
+    """The integral-term controller at h_s with each model error of MODEL_ERROR_VARIANTS (measured force):
+    which model errors let the paper's Figs 7-9 setting run at the paper's h."""
+    return [run_case(h_s, beta, "measured", True, controller_overrides=v) for v in MODEL_ERROR_VARIANTS]
+
+
+def _series_job(spec: dict[str, Any]) -> dict[str, Any]:
+    return run_series(
+        spec["beta_rad_s"],
+        spec["force_source"],
+        spec.get("integral", False),
+        scenario=spec.get("scenario", SCENARIO),
+    )
+
+
+def run_study(series=SERIES, jobs: int | None = None) -> dict[str, Any]:
+    """All series (in parallel processes); the JSON document of results/sampling_study.json."""
+    jobs = jobs or min(len(series), os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            out = list(pool.map(_series_job, series))
+    else:
+        out = [_series_job(s) for s in series]
+    return {
+        "scenario": SCENARIO,
+        "scenarios": sorted({s.get("scenario", SCENARIO) for s in series}),
+        "duration_s": DURATION_S,
+        "divergence_m": DIVERGENCE_M,
+        "divergence_n": DIVERGENCE_N,
+        "failure": "ConvergenceError of eq (29), non-finite numbers, |y^d - y| > divergence_m or "
+        "|lambda^d - lambda| > divergence_n",
+        "errors_over": f"t >= {SETTLED_FROM_S} s (*_all_* fields: the whole run up to the end or failure)",
+        "source": "in-process runs: flexjoint_core.assembly plant and controller, the loop of "
+        "flexjoint_core.simulation.simulate (not the ROS nodes)",
+        "rule": "2 pi / h >= 10 omega_max, i.e. h <= rule_h_s = 2 pi / (10 omega_max)",
+        "series": out,
+        "integral_h1ms_model_error_variants": model_error_variants(),
+        "wall_time_s": time.perf_counter() - t0,
+    }
+
+
+def plot_study(study: dict[str, Any], path: Path) -> Path:
+    """Max position and force error (t >= 0.15 s) against h, failures marked, the rule's limits drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.transforms import blended_transform_factory
+
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+    markers = ("o", "s", "^", "D", "v")
+    fig, axes = plt.subplots(2, 1, figsize=(12.5, 7.4), sharex=True)
+    h_all = [1e3 * r["h_s"] for s in study["series"] for r in s["runs"]]
+    for ax, key, label in (
+        (axes[0], "max_position_error_m", r"max $\|y^d - y\|$, t $\geq$ 0.15 s [m]"),
+        (axes[1], "max_force_error_n", r"max $|\lambda^d - \lambda|$, t $\geq$ 0.15 s [N]"),
+    ):
+        top = blended_transform_factory(ax.transData, ax.transAxes)
+        rules: dict[float, str] = {}
+        for i, s in enumerate(study["series"]):
+            c, mk = colors[i % len(colors)], markers[i % len(markers)]
+            name = rf"{s['scenario']}: $\beta$ = {s['beta_rad_s']:g} rad/s, {s['force_source']} force"
+            if s["integral"]:
+                name += ", integral terms"
+            ok = [r for r in s["runs"] if r["status"] == "ok" and r[key] is not None]
+            bad = [r for r in s["runs"] if r["status"] != "ok"]
+            ax.plot(
+                [1e3 * r["h_s"] for r in ok],
+                [r[key] for r in ok],
+                color=c,
+                marker=mk,
+                ms=4,
+                lw=1.2,
+                label=name + ": ok",
+            )
+            ax.scatter(
+                [1e3 * r["h_s"] for r in bad],
+                [0.95 - 0.05 * i] * len(bad),
+                transform=top,
+                color=c,
+                marker="x",
+                s=40,
+                zorder=5,
+                label=name + ": failed",
+            )
+            rules.setdefault(round(s["rule_h_s"], 12), c)
+            if s["force_source"] == "consistent" or (s["integral"] and s.get("scenario") == SCENARIO):
+                ax.axvline(
+                    1e3 * s["force_loop_bound_h_s"],
+                    color=c,
+                    ls=":",
+                    lw=1.3,
+                    label=r"$\lambda_k = \Gamma_k$ recursion "
+                    rf"({'ITAE$_3$' if s['integral'] else 'ITAE$_2$'}) "
+                    rf"stable up to {1e3 * s['force_loop_bound_h_s']:.3f} ms",
+                )
+        ax.axvline(1.0, color="0.4", ls="-", lw=0.8, alpha=0.6, label="the paper's h = 1 ms")
+        for rule_h, c in rules.items():
+            w = 2 * math.pi / (10 * rule_h)
+            ax.axvline(
+                1e3 * rule_h,
+                color=c,
+                ls="--",
+                lw=1.0,
+                label=rf"rule $h = 2\pi/(10\,\omega_{{max}})$, $\omega_{{max}}$ = {w:.0f} rad/s: "
+                rf"{1e3 * rule_h:.3f} ms",
+            )
+        ax.set_yscale("log")
+        values = [r[key] for s in study["series"] for r in s["runs"] if r["status"] == "ok" and r[key]]
+        if values:  # headroom above the data for the failure marks
+            lo, hi = min(values), max(values)
+            ax.set_ylim(lo / 1.5, hi * 1.5 * max(hi / lo, 3.0) ** 0.35)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.set_xlim(0.9 * min(h_all) - 0.05, max(h_all) + 0.15)
+    axes[0].set_title("1 s runs: errors against the sample period h (x at the top: failed runs)")
+    axes[1].set_xlabel("sample period h [ms]")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", ncols=1, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0, 0.64, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="sampling_study", description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--results",
+        default=os.environ.get("FLEXJOINT_RESULTS_DIR", "results"),
+        help="results root (default: $FLEXJOINT_RESULTS_DIR or results)",
+    )
+    ap.add_argument(
+        "--jobs", type=int, default=None, help="parallel processes (default: one per series, <= CPUs)"
+    )
+    args = ap.parse_args(argv)
+    results = Path(args.results)
+    study = run_study(jobs=args.jobs)
+    results.mkdir(parents=True, exist_ok=True)
+    (results / "sampling_study.json").write_text(json.dumps(study, indent=2) + "\n")
+    plot_study(study, results / "sampling_study.png")
+    for s in study["series"]:
+        print(
+            f"{s['scenario']}, beta {s['beta_rad_s']:g} rad/s, {s['force_source']}, "
+            f"{'integral' if s['integral'] else 'no integral'}: omega_max {s['omega_max_rad_s']:.0f} rad/s, "
+            f"rule h <= {1e3 * s['rule_h_s']:.3f} ms; ok up to {_ms(s['last_ok_h_s'])} ms, "
+            f"fails from {_ms(s['first_fail_h_s'])} ms"
+        )
+    print(
+        f"wrote {results / 'sampling_study.json'} and {results / 'sampling_study.png'} "
+        f"({study['wall_time_s']:.0f} s)"
+    )
+    return 0
+
+
+def _ms(h: float | None) -> str:
+    return "-" if h is None else f"{1e3 * h:.3f}"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
