@@ -102,7 +102,7 @@ def test_ideal_position_error_follows_error_dynamics_12():
 
 
 def test_ideal_force_error_follows_error_dynamics_13():
-    """(13) with lambda_d, lambda_d', lambda_d'' continuous and zero initial force error gives lambda = lambda_d
+    """(13) with lambda_d, lambda_d', lambda_d'' continuous and zero initial force error: lambda = lambda_d
     throughout; the plant follows it to 0.057 N at h = 1 ms and 0.031 N at 0.5 ms (first order in h)."""
     _, _, dev_1ms, res = _deviation_from_error_dynamics(1e-3)
     _, _, dev_05ms, _ = _deviation_from_error_dynamics(5e-4)

@@ -55,7 +55,8 @@ def _surfaces(kind: str, x0: np.ndarray):
         radius = 1.0
         center = x0 - radius * np.array([1.0, 0.0, 0.0])  # the end point on the sphere's +x side
         # y = (x2, x3) are local coordinates on the sphere near x0
-        return SphereConstraint(center, radius), PlaneCoordinatesTask(_tangent_basis(np.array([1.0, 0.0, 0.0])))
+        task = PlaneCoordinatesTask(_tangent_basis(np.array([1.0, 0.0, 0.0])))
+        return SphereConstraint(center, radius), task
     raise ValueError(kind)
 
 
@@ -77,7 +78,8 @@ def test_controller_tracks_motion_and_force_on_other_surfaces(kind):
     y0 = task.evaluate(kin, 0.0).value.copy()
     traj = _trajectory(y0, (0.05, -0.05), 20.0)
     gains = Gains.itae(np.full(2, 50.0), np.full(1, 600.0), integral=False)
-    ctrl = ImplicitInverseDynamicsController(robot, constraint, task, traj, ControllerConfig(h_s=H, gains=gains))
+    config = ControllerConfig(h_s=H, gains=gains)
+    ctrl = ImplicitInverseDynamicsController(robot, constraint, task, traj, config)
     ctrl.reset(0.0, state.theta, state.theta_dot, plant.contact_force(state))
     assert plant.constraint_violation(state) < 1e-12
     e_pos, e_force, drift = [], [], []

@@ -150,7 +150,9 @@ def test_two_nodes_exchange_every_custom_type():
             topic = f"/fj_test/{type(msg).__name__}"
             pubs.append(pub_node.create_publisher(type(msg), topic, qos))
             name = type(msg).__name__
-            sub_node.create_subscription(type(msg), topic, lambda m, name=name: received.__setitem__(name, m), qos)
+            sub_node.create_subscription(
+                type(msg), topic, lambda m, name=name: received.__setitem__(name, m), qos
+            )
         executor = SingleThreadedExecutor()
         executor.add_node(pub_node)
         executor.add_node(sub_node)

@@ -185,11 +185,13 @@ class ImplicitInverseDynamicsController:
     def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
         """g, E, G, E', G' and y, P, H, P', H' at (theta, theta_dot, t) into the stacked buffers."""
         kin = self.model.point_kinematics(theta, theta_dot)
-        if self.constraint.evaluate(kin, t_s, self._g) is not self._g or self.task.evaluate(kin, t_s, self._y) is not self._y:
+        filled_g = self.constraint.evaluate(kin, t_s, self._g)
+        filled_y = self.task.evaluate(kin, t_s, self._y)
+        if filled_g is not self._g or filled_y is not self._y:
             raise TypeError("constraint/task evaluate() must fill the given out buffers in place")
 
     def _evaluate_rows(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
-        """R = [E; P] and R' = [E'; P'] at (theta, theta_dot) (and the rate terms at t_s): the iterate's needs."""
+        """R = [E; P] and R' = [E'; P'] at (theta, theta_dot), as each iterate of (29) needs."""
         W = self._W
         if W is None:
             self._evaluate_maps(theta, theta_dot, t_s)
