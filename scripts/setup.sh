@@ -56,7 +56,9 @@ for f in (venv / "share").glob("*/cmake/*.cmake"):
 print(f"[setup] repaired wheel-builder paths in {n} CMake files")
 PY
   else
-    "${pip[@]}" -r requirements/python.txt
+    # keep the system's numpy: ROS's compiled message packages were built against it
+    grep -v '^numpy' requirements/python.txt > "$venv/requirements-system-ros.txt"
+    "${pip[@]}" -r "$venv/requirements-system-ros.txt"
   fi
   echo "$want" > "$stamp"
   rm -f "$root/ros2_ws/.build-stamp"
@@ -74,7 +76,10 @@ if [ ! -f "$bstamp" ] || [ -n "$(find "$ws/src" -newer "$bstamp" -type f -print 
     fi
     export PATH="$venv/bin:$PATH"
     # the venv's python must be the one CMake finds, or rosidl builds for the wrong interpreter
-    "$venv/bin/colcon" build --symlink-install --event-handlers console_cohesion- \
+    colcon_bin="$venv/bin/colcon"
+    [ -x "$colcon_bin" ] || colcon_bin="$(command -v colcon)" \
+      || { echo "[setup] colcon not found: apt install python3-colcon-common-extensions" >&2; exit 1; }
+    "$colcon_bin" build --symlink-install --event-handlers console_cohesion- \
       --cmake-args -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF >"$ws/colcon-build.log" 2>&1 \
       || { tail -n 60 "$ws/colcon-build.log"; echo "[setup] colcon build failed; full log: $ws/colcon-build.log" >&2; exit 1; }
   )
