@@ -83,32 +83,32 @@ class CommandGenerator:
         self._ff = int(feedforward_order)
         self._bounds = [np.array(sorted(p.boundaries), dtype=float) for p in self.profiles]
         self._next_bound = np.zeros(self.c, dtype=int)
-        # state, allocated once
-        self.A = np.zeros(self.c)
-        self.B = np.zeros(self.c)
+        # state: plain floats per channel (c is 1-3 here, where numpy's per-call cost would dominate)
+        self._g = [tuple(float(x) for x in gains[:, i]) for i in range(self.c)]
+        self.A = [0.0] * self.c
+        self.B = [0.0] * self.c
+        self.I = [[0.0, 0.0, 0.0] for _ in range(self.c)]  # I1, I2, I3 per channel
+        self._u = [0.0] * self.c
+        self._u_rate = [0.0] * self.c
+        self.u = np.zeros(self.c)  # u_k as an array (the command answering the previous sample)
         self.t0 = 0.0
         self.t_prev = 0.0
-        self.I = np.zeros((3, self.c))  # I1, I2, I3
-        self.u = np.zeros(self.c)  # u_k: the command answering the previous sample
-        self.u_rate = np.zeros(self.c)  # (u_k - u_{k-1}) / h
-        self._levels = np.zeros((_N_LEVELS, self.c))
-        self._F = np.zeros(self.c)
         self._started = False
         self._next_time = 0.0
-        self.jumped = np.zeros(self.c, dtype=bool)  # channels whose desired jumped at the last step
 
     def reset(self, t_s: float, u0: np.ndarray, u0_rate: np.ndarray | None = None) -> None:
         """Start (or restart) all channels at t_s from the command value u0 and rate u0_rate.
 
         For a start at rest u0 is the measured acceleration (0) or the measured force, and the rate 0; the
-        first
-        `step` then absorbs the jump from "desired = measured" to the trajectory.
+        first `step` then absorbs the jump from "desired = measured" to the trajectory.
         """
-        self.u[:] = u0
-        self.u_rate[:] = 0.0 if u0_rate is None else u0_rate
-        self.I[:] = 0.0
-        self.A[:] = 0.0
-        self.B[:] = 0.0
+        self._u = [float(v) for v in np.broadcast_to(np.asarray(u0, dtype=float), (self.c,))]
+        rate = np.zeros(self.c) if u0_rate is None else np.broadcast_to(np.asarray(u0_rate, float), (self.c,))
+        self._u_rate = [float(v) for v in rate]
+        self.u[:] = self._u
+        self.I = [[0.0, 0.0, 0.0] for _ in range(self.c)]
+        self.A = [0.0] * self.c
+        self.B = [0.0] * self.c
         self.t0 = self.t_prev = float(t_s)
         for i, b in enumerate(self._bounds):
             # boundaries at or before t_s are part of the start
@@ -126,8 +126,8 @@ class CommandGenerator:
 
         d_*: [v, v', v'', v(3)] of the desired at t_k (new segment, and the old segment's formula).
         """
-        h, g, ff = self.h, self.gains[:, i], self._ff
-        dd = d_new - d_old
+        h, g, ff = self.h, self._g[i], self._ff
+        dd = (np.asarray(d_new, dtype=float) - d_old).tolist()
         de, de_dot, de_ddot = dd[0], dd[1], dd[2]
         # the part of this step's integral update that used the new e (backward-Euler cascade)
         dI1 = h * de
@@ -163,58 +163,70 @@ class CommandGenerator:
             measured_ddot: measured second derivative of the controlled quantity (motion: y dot-dot), used
                 only at the first step (the jump from "desired = measured"); default: u_0 (the model's value).
         """
-        h = self.h
-        jumped = self.jumped
-        jumped[:] = False
-        I = self.I
-        I[0] += h * e
-        I[1] += h * I[0]
-        I[2] += h * I[1]
-        F = self._F
-        L = self._levels
-        L[0] = e_dot
-        L[1] = e
-        L[2:] = I
-        np.multiply(self.gains, L, out=L)
-        L.sum(axis=0, out=F)
-        F += desired[self._ff]
+        h, c, ff = self.h, self.c, self._ff
+        if not self._started or t_k + TIME_TOLERANCE_S >= self._next_time:
+            self._absorb_jumps(t_k, desired, e, e_dot, measured_ddot)
+        e_l, ed_l, ff_l = e.tolist(), e_dot.tolist(), desired[ff].tolist()
+        tau = t_k - self.t0
+        u, u_rate, out = self._u, self._u_rate, self.u
+        for i in range(c):
+            ei = e_l[i]
+            Ii = self.I[i]
+            Ii[0] += h * ei  # backward-Euler cascade, eqs (21), (23)
+            Ii[1] += h * Ii[0]
+            Ii[2] += h * Ii[1]
+            g0, g1, g2, g3, g4 = self._g[i]
+            F = ff_l[i] + g0 * ed_l[i] + g1 * ei + g2 * Ii[0] + g3 * Ii[1] + g4 * Ii[2]
+            u_new = self.A[i] + self.B[i] * tau + F
+            u_rate[i] = (u_new - u[i]) / h
+            u[i] = u_new
+            out[i] = u_new
+        self.t_prev = t_k
+        return out
 
+    def _F(self, i: int, e: float, e_dot: float, ff_value: float) -> float:
+        """F of channel i at this sample, with the integrals after this sample's update (values only)."""
+        h = self.h
+        I1 = self.I[i][0] + h * e
+        I2 = self.I[i][1] + h * I1
+        I3 = self.I[i][2] + h * I2
+        g0, g1, g2, g3, g4 = self._g[i]
+        return ff_value + g0 * e_dot + g1 * e + g2 * I1 + g3 * I2 + g4 * I3
+
+    def _absorb_jumps(self, t_k, desired, e, e_dot, measured_ddot) -> None:
+        """Adjust A, B for the start, or for the channels whose desired profile starts a segment at t_k."""
+        h, ff = self.h, self._ff
         if not self._started:
             # from "desired = measured" (e = e' = 0, feed-forward = u_0 and its rate u_0') to the trajectory:
             # u_1 = u_0 + h u_0' exactly, and the rate continues
             self._started = True
-            self.A[:] = self.u + h * self.u_rate - F
             for i in range(self.c):
                 d_new = desired[:4, i]
                 d_old = d_new.copy()
                 d_old[0] -= e[i]
                 d_old[1] -= e_dot[i]
-                if self._ff == 2:
-                    d_old[2] = self.u[i] if measured_ddot is None else measured_ddot[i]
-                    d_old[3] = self.u_rate[i]
+                if ff == 2:
+                    d_old[2] = self._u[i] if measured_ddot is None else measured_ddot[i]
+                    d_old[3] = self._u_rate[i]
                 _, dF_rate = self._jump(i, d_new, d_old)
+                F = self._F(i, float(e[i]), float(e_dot[i]), float(desired[ff, i]))
+                # with tau = t_k - t0 = 0 here: u_1 = A + F
+                self.A[i] = self._u[i] + h * self._u_rate[i] - F
                 self.B[i] = -dF_rate
-                jumped[i] = True
-        elif t_k + TIME_TOLERANCE_S >= self._next_time:
-            tol = t_k + TIME_TOLERANCE_S
-            for i, b in enumerate(self._bounds):
-                j = self._next_bound[i]
-                if j < len(b) and b[j] <= tol:
-                    while j < len(b) and b[j] <= tol:
-                        j += 1
-                    self._next_bound[i] = j
-                    p = self.profiles[i]
-                    d_old = p.evaluate_piece(p.segment_index(self.t_prev), t_k, 3)
-                    dF, dF_rate = self._jump(i, desired[:4, i], d_old)
-                    self.A[i] += -dF + dF_rate * (t_k - self.t0)
-                    self.B[i] -= dF_rate
-                    jumped[i] = True
-            self._update_next_time()
-        self.t_prev = t_k
-        u_new = self.A + self.B * (t_k - self.t0) + F
-        self.u_rate[:] = (u_new - self.u) / h
-        self.u[:] = u_new
-        return self.u
+            return
+        tol = t_k + TIME_TOLERANCE_S
+        for i, b in enumerate(self._bounds):
+            j = self._next_bound[i]
+            if j < len(b) and b[j] <= tol:
+                while j < len(b) and b[j] <= tol:
+                    j += 1
+                self._next_bound[i] = j
+                p = self.profiles[i]
+                d_old = p.evaluate_piece(p.segment_index(self.t_prev), t_k, 3)
+                dF, dF_rate = self._jump(i, desired[:4, i], d_old)
+                self.A[i] += -dF + dF_rate * (t_k - self.t0)
+                self.B[i] -= dF_rate
+        self._update_next_time()
 
 
 def motion_gains(C: np.ndarray) -> np.ndarray:

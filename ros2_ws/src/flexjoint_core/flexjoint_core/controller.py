@@ -154,6 +154,7 @@ class ImplicitInverseDynamicsController:
         self._value = np.zeros(n)
         self._rate = np.zeros(n)
         self._rate_dot = np.zeros(n)
+        self._c0 = np.zeros(n)  # offsets c(t) of affine maps
         self._g = MapTerms(self._value[:m], self._R[:m], self._rate[:m], self._R_dot[:m], self._rate_dot[:m])
         self._y = MapTerms(self._value[m:], self._R[m:], self._rate[m:], self._R_dot[m:], self._rate_dot[m:])
         self._S = np.zeros(n)  # eq (24)
@@ -184,6 +185,12 @@ class ImplicitInverseDynamicsController:
     # ------------------------------------------------------------------ helpers
     def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
         """g, E, G, E', G' and y, P, H, P', H' at (theta, theta_dot, t) into the stacked buffers."""
+        if self._W is not None:
+            x = self._evaluate_rows(theta, theta_dot, t_s)
+            self._affine_rates(t_s)
+            np.dot(self._W, x, out=self._value)
+            self._value += self._c0
+            return
         kin = self.model.point_kinematics(theta, theta_dot)
         filled_g = self.constraint.evaluate(kin, t_s, self._g)
         filled_y = self.task.evaluate(kin, t_s, self._y)
@@ -195,17 +202,21 @@ class ImplicitInverseDynamicsController:
         W = self._W
         if W is None:
             self._evaluate_maps(theta, theta_dot, t_s)
-            return
-        J, J_dot = self.model.jacobians(theta, theta_dot)
+            return None
+        x, J, J_dot = self.model.point_jacobians(theta, theta_dot)
         np.dot(W, J, out=self._R)
         np.dot(W, J_dot, out=self._R_dot)
+        return x
 
     def _affine_rates(self, t_s: float) -> None:
+        """c(t), c'(t), c''(t) of the affine maps: value offsets, G and H, G' and H'."""
         m = self.m
-        _, _, c_dot, c_ddot = self.constraint.affine(t_s)
+        _, c0, c_dot, c_ddot = self.constraint.affine(t_s)
+        self._c0[:m] = c0
         self._rate[:m] = c_dot
         self._rate_dot[:m] = c_ddot
-        _, _, c_dot, c_ddot = self.task.affine(t_s)
+        _, c0, c_dot, c_ddot = self.task.affine(t_s)
+        self._c0[m:] = c0
         self._rate[m:] = c_dot
         self._rate_dot[m:] = c_ddot
 
@@ -322,10 +333,10 @@ class ImplicitInverseDynamicsController:
         # 5. functional iteration of eq (29) for theta'_{k+1}
         t_next = t_s + h
         A, b, R, R_dot, z_rows = self._A, self._b, self._R, self._R_dot, self._z_rows
-        z_rows[m:] = z_next
-        inv_h = 1.0 / h
         if self._W is not None:
             self._affine_rates(t_next)  # G', H' at t_{k+1}: the same for every iterate
+        # (29) multiplied by h: (R + h R') theta'_{k+1} = R theta'_k + h ([0; z_{k+1}] - [G'; H'])
+        z_rows[m:] = z_next
         if cfg.warm_start and self._increment_prev is not None:
             v = theta_dot + self._increment_prev  # repeat the last step's increment theta'_{k+1} - theta'_k
         else:
@@ -334,12 +345,11 @@ class ImplicitInverseDynamicsController:
         iterations = 0
         for iterations in range(1, cfg.max_iterations + 1):  # noqa: B007 (the count is used after the loop)
             self._evaluate_rows(theta + h * v, v, t_next)
-            np.multiply(R, inv_h, out=A)
-            A += R_dot  # [E/h + E'; P/h + P']
+            c_b = h * (z_rows - self._rate_dot)  # (generic maps refresh [G'; H'] per iterate)
+            np.multiply(R_dot, h, out=A)
+            A += R  # h [E/h + E'; P/h + P']
             np.dot(R, theta_dot, out=b)
-            b *= inv_h
-            b -= self._rate_dot
-            b += z_rows  # [E theta'_k/h - G'; P theta'_k/h - H' + z_{k+1}]
+            b += c_b  # h [E theta'_k/h - G'; P theta'_k/h - H' + z_{k+1}]
             v_new = self._solve(A, b)
             d = v_new - v
             residual = math.sqrt(float(d @ d))

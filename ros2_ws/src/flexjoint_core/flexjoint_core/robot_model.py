@@ -180,15 +180,23 @@ class RobotModel:
         x = data.oMf[fid].translation.copy()  # the attribute is a view into data
         return PointKinematics(x, J @ theta_dot, J, J_dot)
 
-    def jacobians(self, theta: np.ndarray, theta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """J and J_dot (3, n) of the end point in the world frame only (cheaper than point_kinematics)."""
+    def point_jacobians(
+        self, theta: np.ndarray, theta_dot: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x (3,), J and J_dot (3, n) of the end point in the world frame: point_kinematics without x_dot and
+        without the dataclass (the controller's per-iterate path)."""
         model, data, fid = self.pin_model, self.pin_data, self._frame_id
         pin.computeJointJacobiansTimeVariation(model, data, theta, theta_dot)
         pin.updateFramePlacement(model, data, fid)
         return (
+            data.oMf[fid].translation.copy(),
             pin.getFrameJacobian(model, data, fid, self._lwa)[:3],
             pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[:3],
         )
+
+    def jacobians(self, theta: np.ndarray, theta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """J and J_dot (3, n) only."""
+        return self.point_jacobians(theta, theta_dot)[1:]
 
     def end_point(self, theta: np.ndarray) -> np.ndarray:
         """x = phi(theta) (3,) [m] only (cheaper than point_kinematics)."""
