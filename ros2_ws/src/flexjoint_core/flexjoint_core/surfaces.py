@@ -24,10 +24,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ConstraintModel",
+    "JointCoordinatesTask",
     "MapTerms",
     "PlaneConstraint",
     "PlaneCoordinatesTask",
     "SphereConstraint",
+    "StackedTask",
     "TaskModel",
     "paper_plane_task",
 ]
@@ -265,3 +267,90 @@ def paper_plane_task(
     constraint = PlaneConstraint((1.0, 0.0, 0.0), float(x0[0]))
     task = PlaneCoordinatesTask([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     return constraint, task
+
+
+class JointCoordinatesTask:
+    """Task coordinates that are joint angles: y = (theta_i for i in indices), e.g. redundant joints.
+
+    P = unit rows (P[r, indices[r]] = 1);  H = 0;  P_dot = 0;  H_dot = 0.
+
+    The end point kinematics alone do not carry theta: `evaluate` needs a `kin` with a `theta` attribute (n,)
+    [rad], as the kinematics of `chain_robot.ChainRobotModel.point_kinematics` have. Not affine in the end
+    point, so a controller calls evaluate() for it (no `affine`).
+
+    Args:
+        indices: joint indices (0-based, unique, in [0, n_joints)), one per coordinate; may be empty.
+        n_joints: n, the number of joints of the robot.
+    """
+
+    def __init__(self, indices, n_joints: int) -> None:
+        if isinstance(n_joints, bool) or not isinstance(n_joints, int | np.integer) or n_joints < 1:
+            raise ConfigError("n_joints", n_joints, "an integer >= 1")
+        try:
+            idx = [int(i) for i in indices]
+        except (TypeError, ValueError):
+            raise ConfigError("indices", indices, f"joint indices in [0, {n_joints})") from None
+        if any(isinstance(i, bool) for i in indices) or len(set(idx)) != len(idx):
+            raise ConfigError("indices", indices, "unique integer joint indices")
+        if any(not 0 <= i < n_joints for i in idx):
+            raise ConfigError("indices", indices, f"joint indices in [0, {n_joints})")
+        self.indices = np.array(idx, dtype=np.intp)
+        self.indices.setflags(write=False)
+        self.n_joints = int(n_joints)
+        self.dim = len(idx)
+        P = np.zeros((self.dim, self.n_joints))
+        P[np.arange(self.dim), self.indices] = 1.0
+        P.setflags(write=False)
+        self.selection = P
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        theta = getattr(kin, "theta", None)
+        if theta is None:
+            raise TypeError(
+                "JointCoordinatesTask needs kinematics carrying theta (e.g. ChainRobotModel.point_kinematics)"
+            )
+        out = _ensure(out, self.dim, kin.J.shape[1])
+        np.take(theta, self.indices, out=out.value)
+        out.jac[:] = self.selection
+        out.rate[:] = 0.0
+        out.jac_dot[:] = 0.0
+        out.rate_dot[:] = 0.0
+        return out
+
+
+class StackedTask:
+    """Tasks stacked row-wise: y = (y_1; y_2; ...), dim the sum of theirs, rows in the given order.
+
+    Each sub-task fills its rows of `out` in place (views). It has no `affine`, even when every sub-task
+    has one: a controller goes through evaluate() for it.
+
+    Args:
+        tasks: a non-empty sequence of TaskModel (each with `dim` and `evaluate`).
+    """
+
+    def __init__(self, tasks) -> None:
+        tasks = tuple(tasks)
+        if not tasks or any(not hasattr(t, "evaluate") or not hasattr(t, "dim") for t in tasks):
+            raise ConfigError("tasks", tasks, "a non-empty sequence of tasks (with dim and evaluate)")
+        self.tasks = tasks
+        self.dim = int(sum(int(t.dim) for t in tasks))
+        bounds = np.cumsum([0] + [int(t.dim) for t in tasks])
+        self._rows = tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True))
+        self._out: MapTerms | None = None  # the last `out` and its per-task views
+        self._views: tuple[MapTerms, ...] = ()
+
+    def _views_of(self, out: MapTerms) -> tuple[MapTerms, ...]:
+        if out is not self._out:
+            self._views = tuple(
+                MapTerms(out.value[r], out.jac[r], out.rate[r], out.jac_dot[r], out.rate_dot[r])
+                for r in self._rows
+            )
+            self._out = out
+        return self._views
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        out = _ensure(out, self.dim, kin.J.shape[1])
+        for task, view in zip(self.tasks, self._views_of(out), strict=True):
+            if task.evaluate(kin, t, view) is not view:
+                raise TypeError(f"{type(task).__name__}.evaluate() must fill the given out buffers in place")
+        return out

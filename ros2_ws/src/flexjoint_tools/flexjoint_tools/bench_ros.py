@@ -1,0 +1,356 @@
+"""ROS benchmarks of `flexjoint_tools.bench`: the real nodes in lockstep (with and without the recorder) and
+the two-process ping-pong ceiling; the process plumbing shared with bench_realtime.
+
+The real nodes are started as scripts/run_demo.sh starts them (`ros2 run` when the CLI exists, else the
+installed executables), with config/<scenario>.yaml, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the
+fast-discovery Fast DDS profile, each in its own session (process group) so that it and only it can be
+stopped. Each run gets its own ROS_DOMAIN_ID.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+# the topics `make demo` records (scripts/run_demo.sh)
+RECORDED_TOPICS = (
+    "/clock:rosgraph_msgs/msg/Clock",
+    "/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
+    "/joint_states:sensor_msgs/msg/JointState",
+    "/flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped",
+    "/flexjoint/torque:flexjoint_msgs/msg/TorqueCommand",
+    "/flexjoint/controller_state:flexjoint_msgs/msg/ControllerState",
+    "/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory",
+    "/flexjoint/reference:flexjoint_msgs/msg/HybridReference",
+    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+)
+DONE_RE = re.compile(
+    r"done: (\d+) samples, (\d+) misses, (\d+) ignored commands, wall time ([\d.]+) s, (\d+) steps/s"
+)
+READY_TIMEOUT_S = 30.0
+
+
+def repo_root() -> Path:
+    """The flexjoint checkout: $FLEXJOINT_ROOT, else the first parent (of this file, then of the working
+    directory) holding scripts/run_demo.sh and config/."""
+    env = os.environ.get("FLEXJOINT_ROOT")
+    if env:
+        return Path(env).resolve()
+    for start in (Path(__file__).resolve(), Path.cwd().resolve()):
+        for p in (start, *start.parents):
+            if (p / "scripts" / "run_demo.sh").is_file() and (p / "config").is_dir():
+                return p
+    raise RuntimeError("flexjoint checkout not found: set FLEXJOINT_ROOT")
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    profile = repo_root() / "scripts" / "fastdds_localhost_discovery.xml"
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env and profile.is_file():
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def node_command(pkg: str, exe: str) -> list[str]:
+    if shutil.which("ros2"):
+        return ["ros2", "run", pkg, exe]
+    path = repo_root() / "ros2_ws" / "install" / pkg / "lib" / pkg / exe
+    if not os.access(path, os.X_OK):
+        raise RuntimeError(f"missing {path}: run scripts/setup.sh")
+    return [str(path)]
+
+
+def start(cmd: list[str], log_path: Path, env: dict[str, str]) -> subprocess.Popen:
+    """Start cmd in its own session (so that its process group is exactly it and its children)."""
+    log = open(log_path, "w")  # noqa: SIM115 - handed to the child, closed by the OS at its exit
+    log.write(" ".join(cmd) + "\n")
+    log.flush()
+    return subprocess.Popen(
+        cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
+    )
+
+
+def stop(proc: subprocess.Popen, grace_s: float = 5.0) -> int | None:
+    """SIGINT, then SIGTERM, then SIGKILL to the process group of a process started by `start`."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            break
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            continue
+    try:
+        return proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        return None
+
+
+def _wait_until(condition, timeout_s: float, procs: list[subprocess.Popen]) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        if any(p.poll() is not None for p in procs):
+            return condition()
+        time.sleep(0.05)
+    return False
+
+
+def rss_mb(pid: int) -> float:
+    """VmRSS of a process [MB] from /proc/<pid>/status (NaN if gone)."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return math.nan
+    m = re.search(r"^VmRSS:\s+(\d+)\s+kB", text, re.M)
+    return int(m.group(1)) / 1024.0 if m else math.nan
+
+
+# ---------------------------------------------------------------------------------------------- harness
+
+
+def harness_cmd(role: str, cfg: dict[str, Any]) -> list[str]:
+    return [sys.executable, "-m", "flexjoint_tools.bench_harness", role, json.dumps(cfg)]
+
+
+def run_pair(
+    measure: tuple[str, dict[str, Any]],
+    peer: tuple[str, dict[str, Any]],
+    *,
+    domain_id: int,
+    workdir: Path,
+    timeout_s: float,
+) -> dict[str, Any]:
+    """Start the peer, then the measuring process; wait (hard timeout) for both; their JSON results.
+
+    A process still running at the timeout is killed (its process group) and reported as hung.
+    """
+    env = ros_env(domain_id)
+    tag = measure[0]
+    m_cfg = dict(measure[1], out=str(workdir / f"{tag}.json"))
+    p_cfg = dict(peer[1], out=str(workdir / f"{tag}_peer.json"))
+    peer_proc = start(harness_cmd(peer[0], p_cfg), workdir / f"{tag}_peer.log", env)
+    meas_proc = start(harness_cmd(measure[0], m_cfg), workdir / f"{tag}.log", env)
+    hung = []
+    for name, proc, limit in (("measure", meas_proc, timeout_s), ("peer", peer_proc, 15.0)):
+        try:
+            proc.wait(timeout=limit)
+        except subprocess.TimeoutExpired:
+            hung.append(name)
+            stop(proc, grace_s=2.0)
+    out: dict[str, Any] = {"hung": hung, "exit_codes": [meas_proc.returncode, peer_proc.returncode]}
+    for key, path in (("result", m_cfg["out"]), ("peer", p_cfg["out"])):
+        try:
+            out[key] = json.loads(Path(path).read_text())
+        except (OSError, ValueError):
+            out[key] = None
+    if out["result"] is None:
+        out["log_tail"] = _tail(workdir / f"{tag}.log") + _tail(workdir / f"{tag}_peer.log")
+    return out
+
+
+def _tail(path: Path, lines: int = 5) -> list[str]:
+    try:
+        return path.read_text(errors="replace").splitlines()[-lines:]
+    except OSError:
+        return []
+
+
+def pingpong(*, domain_id: int, duration_s: float, workdir: Path, executor: str = "single") -> dict[str, Any]:
+    """Two-process rclpy ping-pong of a FlexJointState with 3-element arrays: round trips per second."""
+    cfg = {"duration_s": duration_s, "warmup_s": 0.5, "executor": executor, "n": 3}
+    peer = {"deadline_s": duration_s + 40.0, "executor": executor}
+    run = run_pair(
+        ("ping", cfg), ("pong", peer), domain_id=domain_id, workdir=workdir, timeout_s=duration_s + 45.0
+    )
+    res = run["result"] or {}
+    res["hung"] = run["hung"]
+    if run.get("log_tail"):
+        res["log_tail"] = run["log_tail"]
+    return res
+
+
+# ---------------------------------------------------------------------------------------------- real nodes
+
+
+def lockstep_nodes(
+    *,
+    domain_id: int,
+    duration_s: float,
+    workdir: Path,
+    scenario: str = "ideal",
+    recorder: bool = False,
+    start_delay_s: float = 0.5,
+    rss_period_s: float = 0.5,
+) -> dict[str, Any]:
+    """trajectory, controller and plant nodes (and the recorder) in lockstep for duration_s simulated.
+
+    Returns the plant's summary (samples, misses, wall time, steps/s) and, with the recorder, its messages
+    per topic, messages per second over the plant's wall time and its VmRSS series.
+    """
+    root = repo_root()
+    params = root / "config" / f"{scenario}.yaml"
+    env = ros_env(domain_id)
+    logs = workdir / f"lockstep_{'rec' if recorder else 'norec'}"
+    logs.mkdir(parents=True, exist_ok=True)
+    ros_args = ["--ros-args", "--params-file", str(params)]
+    dur = f"{float(duration_s)!r}"
+    dur_args = ["-p", f"flexjoint_plant:duration_s:={dur}", "-p", f"flexjoint_trajectory:duration_s:={dur}"]
+    procs: dict[str, subprocess.Popen] = {}
+    out: dict[str, Any] = {"scenario": scenario, "duration_s": duration_s, "recorder": recorder, "ok": False}
+    bag = logs / "bag"
+    rec_pid = None
+    try:
+        if recorder:
+            if bag.exists():
+                shutil.rmtree(bag)
+            topics = "[" + ",".join(f'"{t}"' for t in RECORDED_TOPICS) + "]"
+            procs["recorder"] = start(
+                node_command("flexjoint_tools", "recorder")
+                + ros_args
+                + [
+                    "-p",
+                    f"output_dir:={bag}",
+                    "-p",
+                    f"topics:={topics}",
+                    "-p",
+                    'transient_local_topics:=["/flexjoint/trajectory"]',
+                ],
+                logs / "recorder.log",
+                env,
+            )
+            ready = logs / "bag.ready"
+            if not _wait_until(ready.is_file, READY_TIMEOUT_S, list(procs.values())):
+                out["error"] = "recorder not ready: " + " | ".join(_tail(logs / "recorder.log"))
+                return out
+            rec_pid = int(ready.read_text().split()[0])
+        procs["trajectory"] = start(
+            node_command("flexjoint_controller", "trajectory_node") + ros_args + dur_args,
+            logs / "trajectory.log",
+            env,
+        )
+        procs["controller"] = start(
+            node_command("flexjoint_controller", "controller_node") + ros_args, logs / "controller.log", env
+        )
+
+        def controller_ready() -> bool:
+            return "controller ready" in (logs / "controller.log").read_text(errors="replace")
+
+        if not _wait_until(controller_ready, READY_TIMEOUT_S, list(procs.values())):
+            out["error"] = "controller not ready: " + " | ".join(_tail(logs / "controller.log"))
+            return out
+        rss: list[tuple[float, float]] = []
+        t_start = time.monotonic()
+        if rec_pid is not None:
+            rss.append((0.0, rss_mb(rec_pid)))
+        procs["plant"] = start(
+            node_command("flexjoint_plant", "plant_node")
+            + ros_args
+            + dur_args
+            + [
+                "-p",
+                "flexjoint_plant:mode:=lockstep",
+                "-p",
+                "flexjoint_plant:wait_for_subscribers:=1",
+                "-p",
+                f"flexjoint_plant:start_delay_s:={float(start_delay_s)!r}",
+            ],
+            logs / "plant.log",
+            env,
+        )
+        plant = procs["plant"]
+        # expected wall time: ~350 steps/s; a generous hard limit
+        limit = 60.0 + duration_s * 1000.0 / 50.0
+        stop_sampling = threading.Event()
+
+        def sample() -> None:
+            while not stop_sampling.wait(rss_period_s):
+                rss.append((time.monotonic() - t_start, rss_mb(rec_pid)))
+
+        sampler = None
+        if rec_pid is not None:
+            sampler = threading.Thread(target=sample, daemon=True)
+            sampler.start()
+        try:
+            plant.wait(timeout=limit)
+        except subprocess.TimeoutExpired:
+            out["error"] = f"plant did not finish within {limit:.0f} s"
+            stop(plant)
+        stop_sampling.set()
+        if sampler is not None:
+            sampler.join()
+            rss.append((time.monotonic() - t_start, rss_mb(rec_pid)))
+        out["plant_exit_code"] = plant.returncode
+        log = (logs / "plant.log").read_text(errors="replace")
+        m = DONE_RE.search(log)
+        if m:
+            samples, misses, ignored, wall, _ = m.groups()
+            out.update(
+                samples=int(samples),
+                misses=int(misses),
+                ignored=int(ignored),
+                wall_s=float(wall),
+                steps_per_s=int(samples) / float(wall),
+                ok=plant.returncode == 0,
+            )
+        else:
+            out["error"] = "no summary line: " + " | ".join(_tail(logs / "plant.log"))
+        # progress lines: steps/s at 10 %, ..., 100 % (does the rate hold over the run?)
+        out["progress_steps_per_s"] = [int(v) for v in re.findall(r"misses \d+, (\d+) steps/s", log)]
+        if recorder:
+            time.sleep(1.0)  # let the recorder write what it has queued (as run_demo.sh's drain)
+            out["rss_mb_series"] = [(round(t, 2), round(v, 2)) for t, v in rss]
+    finally:
+        for role in ("controller", "trajectory", "recorder", "plant"):
+            if role in procs:
+                code = stop(procs[role])
+                out.setdefault("exit_codes", {})[role] = code
+    if recorder and out.get("ok"):
+        out.update(_recorder_figures(bag, out))
+    return out
+
+
+def _recorder_figures(bag: Path, run: dict[str, Any]) -> dict[str, Any]:
+    from flexjoint_tools.bag_reader import topic_counts
+
+    try:
+        counts = topic_counts(bag)
+    except Exception as exc:  # noqa: BLE001 - a benchmark figure, whatever went wrong
+        return {"recorder_error": f"bag not readable: {exc}"}
+    total = sum(counts.values())
+    series = run.get("rss_mb_series", [])
+    values = [v for _, v in series if not math.isnan(v)]
+    fig: dict[str, Any] = {"topic_counts": counts, "messages": total}
+    fig["msgs_per_s"] = total / run["wall_s"] if run.get("wall_s") else math.nan
+    fig["state_messages_lost"] = run["samples"] - counts.get("/flexjoint/state", 0)
+    if len(values) >= 2:
+        fig["rss_start_mb"] = values[0]
+        fig["rss_end_mb"] = values[-1]
+        fig["rss_max_mb"] = max(values)
+        fig["rss_growth_mb"] = values[-1] - values[0]
+        tenth = values[max(1, len(values) // 10)]
+        fig["rss_growth_after_10pct_mb"] = values[-1] - tenth
+    return fig
+
+
+def temp_workdir(prefix: str = "flexjoint_bench_") -> Path:
+    return Path(tempfile.mkdtemp(prefix=prefix))
