@@ -108,14 +108,35 @@ def flexjoint_state_arrays(
     return _np(msg.theta), _np(msg.theta_dot), _np(msg.psi), _np(msg.psi_dot), _np(msg.contact_force)
 
 
+class MessageRejected(ValueError):
+    """A message refused at the boundary; `reason` is the short key the node counts it under."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        self.reason = reason
+        super().__init__(detail)
+
+
+REASON_LENGTH = "wrong length"
+REASON_NON_FINITE = "non-finite"
+
+
 def check_flexjoint_state(msg: FlexJointState, n: int, m: int) -> None:
-    """Refuse a state with wrong lengths or non-finite values (ValueError naming the field)."""
+    """Refuse a state with wrong lengths or non-finite values: MessageRejected (a ValueError naming the
+    field), reason REASON_LENGTH or REASON_NON_FINITE. contact_force may be empty (no force sensor)."""
     for name in ("theta", "theta_dot", "psi", "psi_dot"):
         values = getattr(msg, name)
         if len(values) != n or not all(math.isfinite(v) for v in values):
-            raise ValueError(f"FlexJointState.{name}: need {n} finite values, got {list(values)}")
-    if len(msg.contact_force) not in (0, m):
-        raise ValueError(f"FlexJointState.contact_force: need {m} values, got {list(msg.contact_force)}")
+            reason = REASON_LENGTH if len(values) != n else REASON_NON_FINITE
+            detail = f"FlexJointState.{name}: need {n} finite values, got {list(values)}"
+            raise MessageRejected(reason, detail)
+    force = msg.contact_force
+    if len(force) not in (0, m):
+        detail = f"FlexJointState.contact_force: need {m} values, got {list(force)}"
+        raise MessageRejected(REASON_LENGTH, detail)
+    if not all(math.isfinite(v) for v in force):
+        raise MessageRejected(
+            REASON_NON_FINITE, f"FlexJointState.contact_force: need {m} finite values, got {list(force)}"
+        )
 
 
 def joint_state_msg(
@@ -158,18 +179,40 @@ def normal_force(msg: WrenchStamped, normal: np.ndarray) -> np.ndarray:
     return np.array([float(normal[0]) * f.x + float(normal[1]) * f.y + float(normal[2]) * f.z])
 
 
+def check_wrench(msg: WrenchStamped) -> None:
+    """Refuse a contact wrench with a non-finite component (MessageRejected, reason REASON_NON_FINITE)."""
+    f, t = msg.wrench.force, msg.wrench.torque
+    values = (f.x, f.y, f.z, t.x, t.y, t.z)
+    if not all(math.isfinite(v) for v in values):
+        detail = f"WrenchStamped.wrench: need finite values, got {list(values)}"
+        raise MessageRejected(REASON_NON_FINITE, detail)
+
+
 # ---------------------------------------------------------------------------------------------- commands
 
 
+HOLDING_FRAME_ID = "holding"
+"""header.frame_id of a holding command: a TorqueCommand that answers no sample (the controller's watchdog
+sends T = -K (theta - psi) of the last state it saw). The plant holds it until the next answer; it does not
+advance on it."""
+
+
 def torque_command_msg(
-    step: int, stamp: Time, torque: np.ndarray, out: TorqueCommand | None = None
+    step: int, stamp: Time, torque: np.ndarray, out: TorqueCommand | None = None, *, holding: bool = False
 ) -> TorqueCommand:
-    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp)."""
+    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp); with holding=True a
+    holding command (header.frame_id HOLDING_FRAME_ID; step: the last sample the controller saw)."""
     out = TorqueCommand() if out is None else out
     out.header.stamp = stamp
+    out.header.frame_id = HOLDING_FRAME_ID if holding else ""
     out.step = int(step)
     out.torque = _f64(torque)
     return out
+
+
+def is_holding_command(msg: TorqueCommand) -> bool:
+    """True for a holding command (see HOLDING_FRAME_ID), False for the answer to sample msg.step."""
+    return msg.header.frame_id == HOLDING_FRAME_ID
 
 
 def torque_array(msg: TorqueCommand, n: int) -> np.ndarray:

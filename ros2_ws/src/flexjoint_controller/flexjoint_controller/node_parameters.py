@@ -8,6 +8,14 @@ number with bounds (rclpy checks ranges only for scalars). The declared values t
 A value refused by rclpy (wrong type, out of range) or by `validate` raises the core's one-line
 `ConfigError` naming the parameter and what is accepted; `exit_on_config_error` turns that into one line
 on stderr and exit status 2.
+
+Node-only parameters (PLANT_NODE, CONTROLLER_NODE, TRAJECTORY_NODE: watchdogs, fault injection, a segments
+file) are ROS-shell concerns the in-process simulation does not read; a node declares its core table plus
+its node table. They are not in the scenario files (flexjoint_core.simulation.load_params would refuse them).
+
+Errors of the core's builders name the core's fields (load_robot: `urdf_path`, `flexibility_yaml_path`,
+`joints.joint1.stiffness_n_m_per_rad`, ...); `robot_config_error` and `node_config_error` rename them to
+the node's parameters (`robot.urdf_path`, `robot.flexibility_path[joints.joint1.stiffness_n_m_per_rad]`).
 """
 
 from __future__ import annotations
@@ -20,11 +28,117 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from flexjoint_core import parameters
+from flexjoint_core import assembly, parameters
 from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.parameters import ParamSpec
 
 CONFIG_ERROR_EXIT_STATUS = 2
 _INT64_MAX = 2**63 - 1
+
+PLANT_NODE = (
+    ParamSpec(
+        "watchdog_timeout_s",
+        1.0,
+        "no torque answering a sample for this long [s]: ERROR on /diagnostics until one arrives (the plant "
+        "holds the last torque meanwhile, as on every miss)",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
+    ParamSpec(
+        "fault.drop_state_probability",
+        0.0,
+        "test/demo aid (fault injection): probability that a sample's /flexjoint/state is not published "
+        "(the sample's other topics are); seeded by fault.seed",
+        lo=0.0,
+        hi=1.0,
+    ),
+    ParamSpec("fault.seed", 0, "test/demo aid: seed of the fault injection's generator", lo=0, hi=2**31 - 1),
+)
+"""Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
+
+CONTROLLER_NODE = (
+    ParamSpec(
+        "watchdog_timeout_s",
+        2.0,
+        "no valid state for this long [s] (once one arrived): ERROR on /diagnostics and one holding command "
+        "T = -K (theta - psi) of the last state; the next state restarts the controller bumplessly",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
+)
+"""Parameters of the controller node beyond flexjoint_core.parameters.CONTROLLER."""
+
+TRAJECTORY_NODE = (
+    ParamSpec(
+        "trajectory.segments_path",
+        "",
+        "YAML file with the trajectory's segments (flexjoint_core.trajectory.trajectory_from_dict schema); "
+        "empty: trajectory.kind and its parameters",
+    ),
+)
+"""Parameters of the trajectory node beyond flexjoint_core.parameters.TRAJECTORY."""
+
+# core field -> node parameter, for the errors of load_robot's keyword arguments
+_ROBOT_ARGUMENTS = {
+    "urdf_path": "robot.urdf_path",
+    "flexibility_yaml_path": "robot.flexibility_path",
+    "mass_scale": "model_error.mass_scale",
+    "stiffness_scale": "model_error.stiffness_scale",
+    "rotor_inertia_scale": "model_error.rotor_inertia_scale",
+}
+# core field -> node parameter, for the other builders (assembly.build_trajectory: paper_trajectory's names)
+_BUILDER_FIELDS = {
+    "T1": "trajectory.t1_s",
+    "T": "trajectory.t_s",
+    "T2": "trajectory.t2_s",
+    "y_start": "trajectory.y_start_m",
+    "travel": "trajectory.travel_m",
+    "force_n": "trajectory.force_n",
+}
+
+
+def robot_config_error(exc: ConfigError, params: dict[str, Any]) -> ConfigError:
+    """A ConfigError of assembly.build_robot (load_robot) in the node's parameter names.
+
+    load_robot names its arguments (`urdf_path`) and the fields inside the files (`urdf.links.x.mass.value`,
+    `joints.joint1.stiffness_n_m_per_rad`, `gravity_m_s2`, ...): these become `robot.urdf_path` and
+    `robot.urdf_path[urdf.links.x.mass.value]`, `robot.flexibility_path[joints.joint1....]` with the file
+    named in what is accepted.
+    """
+    field = exc.field
+    if field.startswith("robot."):
+        return exc
+    if field in _ROBOT_ARGUMENTS:
+        return ConfigError(_ROBOT_ARGUMENTS[field], exc.value, exc.accepted)
+    urdf, flexibility = assembly.robot_files(params)
+    if field.startswith("urdf."):
+        return ConfigError(f"robot.urdf_path[{field}]", exc.value, f"{exc.accepted} (in {urdf})")
+    return ConfigError(f"robot.flexibility_path[{field}]", exc.value, f"{exc.accepted} (in {flexibility})")
+
+
+def node_config_error(exc: ConfigError, params: dict[str, Any] | None = None) -> ConfigError:
+    """A ConfigError of the other core builders with the node's parameter names (e.g. `travel`); a pose off
+    the constraint surface also names the surface's parameters (from `params`)."""
+    field = exc.field
+    head, dot, rest = field.partition(".")
+    if field == "initial_pose_deg" and params is not None and "constraint surface" in exc.accepted:
+        surface = ", ".join(f"{name} {params[name]}" for name in ("constraint.normal", "constraint.offset_m"))
+        return ConfigError(field, exc.value, f"{exc.accepted}; the surface: {surface}")
+    if field in _BUILDER_FIELDS:
+        return ConfigError(_BUILDER_FIELDS[field], exc.value, exc.accepted)
+    if dot and head in _BUILDER_FIELDS:
+        return ConfigError(f"{_BUILDER_FIELDS[head]}.{rest}", exc.value, exc.accepted)
+    return exc
+
+
+def build_robot(params: dict[str, Any], **scales: float):
+    """assembly.build_robot with its errors in the node's parameter names (robot_config_error)."""
+    try:
+        return assembly.build_robot(params, **scales)
+    except ConfigError as exc:
+        raise robot_config_error(exc, params) from None
 
 
 def descriptor(spec: parameters.ParamSpec) -> ParameterDescriptor:

@@ -4,22 +4,29 @@ Publishes /flexjoint/trajectory (flexjoint_msgs/HybridTrajectory) once, latched 
 depth 1), with channels y1, y2 (the motion coordinates along the surface [m]) and lambda (the contact force
 [N]), segment times relative to t = 0. For each /flexjoint/state it publishes /flexjoint/reference
 (HybridReference: y^d, y^d', y^d'', lambda^d, lambda^d' at t_k = k h_s, step k, the state's stamp) while
-t_k <= duration_s. Parameters: flexjoint_core.parameters.TRAJECTORY.
+t_k <= duration_s. Parameters: flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
+`trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory.trajectory_from_dict schema:
+`motion:` and `force:` lists of `{name, segments: [{kind: constant|cycloidal, start_time_s, duration_s,
+start_value, end_value}, ...]}`) instead of trajectory.kind. A bad file (missing, not YAML, overlapping,
+unordered or gapped segments, ...) exits 2 at start with one line naming `trajectory.segments_path[<field>]`.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import rclpy
+import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from flexjoint_controller import conversions, topics
+from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_core.trajectory import FORCE_ORDER, MOTION_ORDER
+from flexjoint_core.trajectory import FORCE_ORDER, MOTION_ORDER, HybridTrajectory, trajectory_from_dict
 from flexjoint_msgs.msg import FlexJointState, HybridReference
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 
@@ -44,11 +51,17 @@ class TrajectoryNode(Node):
             raise
 
     def _configure(self) -> None:
-        p = declare_and_validate(self, parameters.TRAJECTORY)
+        p = declare_and_validate(self, parameters.TRAJECTORY + node_parameters.TRAJECTORY_NODE)
         self.params = p
         self._h = p["h_s"]
         self._last_step = int(round(p["duration_s"] / self._h))
-        self.trajectory = build_trajectory(p)
+        if p["trajectory.segments_path"]:
+            self.trajectory = load_segments(p["trajectory.segments_path"])
+        else:
+            try:
+                self.trajectory = build_trajectory(p)
+            except ConfigError as exc:
+                raise node_parameters.node_config_error(exc) from None
         motion_names, force_names = channel_names(self.trajectory.motion_dim, self.trajectory.force_dim)
         self.trajectory_msg = conversions.trajectory_to_msg(
             self.trajectory, motion_names=motion_names, force_names=force_names
@@ -75,12 +88,32 @@ class TrajectoryNode(Node):
         self._ref_pub.publish(conversions.reference_msg(k, msg.header.stamp, yd, ld, self._ref_msg))
 
 
+def load_segments(path: str) -> HybridTrajectory:
+    """The trajectory of a segments YAML file (trajectory_from_dict schema).
+
+    Raises:
+        ConfigError: field `trajectory.segments_path` (the file) or `trajectory.segments_path[<field>]`
+            (e.g. `motion[1].segments[1].start_time_s` for overlapping segments).
+    """
+    name = "trajectory.segments_path"
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(name, path, "an existing YAML file") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError(name, path, f"a readable YAML file ({' '.join(str(exc).split())})") from None
+    try:
+        return trajectory_from_dict(doc)
+    except ConfigError as exc:
+        raise ConfigError(f"{name}[{exc.field}]", exc.value, f"{exc.accepted} (in {path})") from None
+
+
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = None
     try:
         node = TrajectoryNode()
-        rclpy.spin(node)
+        spinning.spin(node)
     except ConfigError as exc:
         exit_on_config_error(NODE_NAME, exc)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -28,15 +28,30 @@ real time); lockstep is the mode that reproduces simulate().
 The initial held torque is the static one, K (psi_0 - theta_0). At the end it logs a summary and the
 process exits 0; if the simulation diverges (non-finite state, singular constraint) it stops there, logs
 `FAILED: ...` and exits 1. Timers run on the steady clock; the node's own ROS clock is not used.
+
+Faults (docs/reliability.md):
+- A TorqueCommand with the wrong length or NaN/Inf is ignored and counted (the plant holds the last torque).
+- A holding command (header.frame_id "holding", the controller's watchdog) replaces the held torque without
+  answering a sample: lockstep holds it at the next timeout, realtime from the next tick.
+- Watchdog: no torque answering a sample for watchdog_timeout_s: ERROR on /diagnostics (name flexjoint_plant)
+  and a count; the plant keeps holding the last torque (lockstep: one miss per timeout_s, realtime: one per
+  tick) and returns to OK at the next answer.
+- Fault injection (a test/demo aid, off by default): fault.drop_state_probability drops that share of the
+  /flexjoint/state messages (seeded by fault.seed; the sample's other topics are published); `dropped_steps`
+  lists them. In lockstep a dropped state costs one timeout_s miss.
+/diagnostics (name flexjoint_plant): at the first sample, on every level change, and at the end, with the
+counts (misses, ignored commands, holding commands, dropped states, watchdog trips).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -46,7 +61,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from flexjoint_controller import conversions, topics
+from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
@@ -59,6 +74,8 @@ SETTLE_TIMEOUT_S = 1.0  # longest wait for graph-visible endpoints to match, onc
 ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (Fast DDS acks on its
 #                      heartbeat, every few seconds: this only covers samples still being sent)
 PROGRESS_PARTS = 10  # progress lines per run
+MISSED_KEPT = 10_000  # missed_steps keeps the latest this many
+PENDING_TAKE_LIMIT = 100  # torque commands a timer callback takes at most from the subscription's queue
 
 
 class PlantNode(Node):
@@ -77,9 +94,13 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------------------------ configure
     def _configure(self) -> None:
-        p = declare_and_validate(self, parameters.PLANT)
+        p = declare_and_validate(self, parameters.PLANT + node_parameters.PLANT_NODE)
         self.params = p
-        setup = build_plant(p)
+        node_parameters.build_robot(p)  # refuses bad robot files, naming the node's parameters
+        try:
+            setup = build_plant(p)
+        except ConfigError as exc:
+            raise node_parameters.node_config_error(exc, p) from None
         self._plant = setup.plant
         self._state = setup.state0
         self._robot = setup.robot
@@ -91,6 +112,9 @@ class PlantNode(Node):
         self._timeout_s = p["timeout_s"]
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
+        self._watchdog_s = p["watchdog_timeout_s"]
+        self._drop_p = p["fault.drop_state_probability"]
+        self._drop_rng = np.random.default_rng(p["fault.seed"]) if self._drop_p > 0.0 else None
         # the static torque of the initial equilibrium: K (psi_0 - theta_0)
         self._held_torque = self._robot.K * (self._state.psi - self._state.theta)
         try:
@@ -113,12 +137,21 @@ class PlantNode(Node):
         self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, qos)
         self._state_pub = self.create_publisher(FlexJointState, topics.STATE, qos)
         self._torque_sub = self.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
         self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
 
         # run bookkeeping
         self.k = 0  # index of the last published sample
         self.misses = 0  # lockstep: timeouts; realtime: ticks without the answer to the current sample
         self.ignored = 0  # torque commands not answering the current sample, or malformed
+        self.holding_commands = 0  # holding commands (the controller's watchdog) applied
+        self.dropped_steps: list[int] = []  # samples whose state the fault injection dropped
+        self.missed_steps: deque[int] = deque(maxlen=MISSED_KEPT)  # the latest samples held without answer
+        self.watchdog_trips = 0
+        self.watchdog_tripped = False
+        self._last_answer_s = math.nan  # steady time of the last torque answering a sample
+        self._level = None  # of the last /diagnostics
+        self._diag_msg_stamp = conversions.clock_msg(0).clock
         self.wall_time_s = math.nan
         self.failure = ""  # why the run stopped early (the simulation diverged), "" if it did not
         self._running = False
@@ -134,11 +167,15 @@ class PlantNode(Node):
             self._timeout_s, self._on_timeout, clock=steady, autostart=False
         )
         self._tick_timer = self.create_timer(self._h, self._on_tick, clock=steady, autostart=False)
+        self._watchdog_timer = self.create_timer(
+            min(self._watchdog_s / 4.0, 0.1), self._check_watchdog, clock=steady, autostart=False
+        )
         self.get_logger().info(
             f"configured: {self._n} joints {list(self._robot.joint_names)}, mode {p['mode']}, "
             f"h {self._h:g} s, {self.steps} samples ({p['duration_s']:g} s), "
             f"theta_0 {np.degrees(self._state.theta).round(3).tolist()} deg; "
             f"waiting for {self._wait_for} torque publisher(s)"
+            + (f"; FAULT INJECTION: dropping {self._drop_p:g} of the states" if self._drop_rng else "")
         )
 
     # ------------------------------------------------------------------------------------ start
@@ -161,7 +198,10 @@ class PlantNode(Node):
         self._start_timer.cancel()
         self._running = True
         self._wall0 = time.perf_counter()
+        self._last_answer_s = time.monotonic()
         self._publish_sample()
+        self._diagnose(DiagnosticStatus.OK, "running")
+        self._watchdog_timer.reset()
         if self._lockstep:
             self._timeout_timer.reset()
         else:
@@ -184,11 +224,14 @@ class PlantNode(Node):
         self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
         self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
         self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
-        self._state_pub.publish(
-            conversions.flexjoint_state_msg(
-                k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg
-            )
+        state_msg = conversions.flexjoint_state_msg(
+            k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg
         )
+        self._diag_msg_stamp = state_msg.header.stamp
+        if self._drop_rng is not None and self._drop_rng.random() < self._drop_p:
+            self.dropped_steps.append(k)  # fault injection: this state is lost
+        else:
+            self._state_pub.publish(state_msg)
         if k > 0 and (k % self._progress_every == 0 or k == self.steps - 1):
             wall = time.perf_counter() - self._wall0
             self.get_logger().info(
@@ -219,6 +262,9 @@ class PlantNode(Node):
         self._publish_sample()
 
     def _on_torque(self, msg: TorqueCommand) -> None:
+        if conversions.is_holding_command(msg):
+            self._on_holding_command(msg)
+            return
         # lockstep: only the answer to the current sample; realtime: the latest answer, late or not
         wanted = msg.step == self.k if self._lockstep else self._answered_step < msg.step <= self.k
         if not self._running or not wanted:
@@ -230,6 +276,11 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"ignored torque command: {exc}", throttle_duration_sec=1.0)
             return
+        self._last_answer_s = time.monotonic()
+        if self.watchdog_tripped:
+            self.watchdog_tripped = False
+            self.get_logger().info(f"torques are back (answer to sample {msg.step})")
+            self._diagnose(DiagnosticStatus.OK, "running: torques are back")
         if self._lockstep:
             self._advance(torque)
             if self._running:
@@ -238,10 +289,62 @@ class PlantNode(Node):
             self._held_torque = torque
             self._answered_step = msg.step
 
+    def _on_holding_command(self, msg: TorqueCommand) -> None:
+        """The controller's watchdog: hold this torque until the next answer (no sample is answered)."""
+        try:
+            torque = conversions.torque_array(msg, self._n)
+        except ValueError as exc:
+            self.ignored += 1
+            self.get_logger().warning(f"ignored holding command: {exc}", throttle_duration_sec=1.0)
+            return
+        if not self._running:
+            self.ignored += 1
+            return
+        self._held_torque = torque
+        self.holding_commands += 1
+        self.get_logger().warning(
+            f"holding command from the controller (its last sample {msg.step}) while at sample {self.k}: "
+            "holding it", throttle_duration_sec=1.0,
+        )
+
+    def _check_watchdog(self) -> None:
+        if not self._running or self.watchdog_tripped:
+            return
+        silent_s = time.monotonic() - self._last_answer_s
+        if silent_s < self._watchdog_s:
+            return
+        self.watchdog_tripped = True
+        self.watchdog_trips += 1
+        message = (
+            f"watchdog: no torque answer for {silent_s:.3g} s (at sample {self.k}): holding the last torque"
+        )
+        self.get_logger().error(message)
+        self._diagnose(DiagnosticStatus.ERROR, message)
+
+    def _take_pending_torques(self) -> None:
+        """Handle the torque commands already received but not yet delivered: after a pause of the process the
+        executor runs a ready timer before ready subscriptions, and an answer that did arrive in time would
+        count as a miss. Uses the subscription handle's take_message (what the executor calls)."""
+        sub = self._torque_sub
+        try:
+            with sub.handle:
+                for _ in range(PENDING_TAKE_LIMIT):
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is None:
+                        return
+                    self._on_torque(taken[0])
+        except (AttributeError, TypeError, RuntimeError):  # no such API, or the node is going away
+            return
+
     def _on_timeout(self) -> None:
         if not self._running:
             return
+        k = self.k
+        self._take_pending_torques()
+        if not self._running or self.k != k:  # the answer was there: no miss
+            return
         self.misses += 1
+        self.missed_steps.append(self.k)
         self.get_logger().warning(
             f"no torque for sample {self.k} within {self._timeout_s:g} s: holding the last one "
             f"({self.misses} misses)", throttle_duration_sec=1.0,
@@ -251,8 +354,10 @@ class PlantNode(Node):
     def _on_tick(self) -> None:
         if not self._running:
             return
+        self._take_pending_torques()
         if self._answered_step != self.k:
             self.misses += 1
+            self.missed_steps.append(self.k)
         self._advance(self._held_torque)
 
     # ------------------------------------------------------------------------------------ end
@@ -260,17 +365,42 @@ class PlantNode(Node):
         self._running = False
         self._timeout_timer.cancel()
         self._tick_timer.cancel()
+        self._watchdog_timer.cancel()
         self.wall_time_s = time.perf_counter() - self._wall0
-        for pub in self._sample_pubs:
-            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         samples = self.k + 1
+        faults = ""
+        if self.dropped_steps or self.holding_commands or self.watchdog_trips:
+            faults = (
+                f", {len(self.dropped_steps)} dropped states (fault injection), "
+                f"{self.holding_commands} holding commands, {self.watchdog_trips} watchdog trips"
+            )
+        level = DiagnosticStatus.ERROR if self.failure else DiagnosticStatus.OK
+        self._diagnose(level, "FAILED: " + self.failure if self.failure else "done")
+        for pub in (*self._sample_pubs, self._diag_pub):
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.get_logger().info(
             f"{'FAILED' if self.failure else 'done'}: {samples} samples, {self.misses} misses, "
             f"{self.ignored} ignored commands, wall time {self.wall_time_s:.3f} s, "
-            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']})"
+            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']}){faults}"
         )
         if not self.finished.done():
             self.finished.set_result(True)
+
+    def _diagnose(self, level: bytes, message: str) -> None:
+        """/diagnostics (name flexjoint_plant) with the run's fault counts."""
+        self._level = level
+        values = {
+            "samples": self.k + 1,
+            "misses": self.misses,
+            "ignored commands": self.ignored,
+            "holding commands": self.holding_commands,
+            "dropped states (fault injection)": len(self.dropped_steps),
+            "watchdog trips": self.watchdog_trips,
+            "mode": self.params["mode"],
+        }
+        stamp = self._diag_msg_stamp
+        msg = conversions.diagnostics_msg(stamp, NODE_NAME, "flexjoint", level, message, values)
+        self._diag_pub.publish(msg)
 
 
 def main(args=None) -> None:
@@ -278,7 +408,7 @@ def main(args=None) -> None:
     node = None
     try:
         node = PlantNode()
-        rclpy.spin_until_future_complete(node, node.finished)
+        spinning.spin(node, node.finished)
         if node.failure:
             raise SystemExit(1)
     except ConfigError as exc:

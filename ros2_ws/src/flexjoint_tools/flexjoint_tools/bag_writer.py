@@ -417,6 +417,18 @@ class Rosbag2McapWriter:
         tmp.write_text(body, encoding="utf-8")
         os.replace(tmp, self.metadata_path)
 
+    def abort(self) -> None:
+        """Close the file without finishing it, e.g. after a failed write (a full disk): the bag stays as a
+        crash leaves it (no summary, no metadata.yaml), readable with ``bag_reader.read_bag_unfinished`` up to
+        its last complete chunk. Idempotent; a no-op after ``close``."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._sink.close()
+        except OSError:
+            pass
+
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(f"the bag {self.bag_dir} is closed")

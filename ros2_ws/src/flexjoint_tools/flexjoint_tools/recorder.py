@@ -35,13 +35,18 @@ takes some tens of ms after that: a publisher that must not lose its first messa
 ``get_subscription_count() > 0``.
 
 Stopping: SIGINT and SIGTERM both close the bag (metadata record, MCAP summary, metadata.yaml), log the
-per-topic counts and exit 0. Messages still queued in the subscriptions when the signal arrives may be
+per-topic counts and exit 0 (the main loop wakes up every 0.1 s, so that a signal is seen even when rclpy's
+wake-up of an idle wait set is lost, as seen once in three runs under load). Messages still queued in the subscriptions when the signal arrives may be
 left out (the signal shuts the ROS context down). After SIGKILL the bag has no summary and no
 metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the messages of every complete chunk (all but at
 most the last ``chunk_size_bytes`` of message records).
 
-Configuration errors (unwritable or non-empty ``output_dir``, bad ``topics``) make it exit with status 2
-after one line on stderr naming the parameter and the reason.
+Configuration errors (unwritable or non-empty ``output_dir``, a file system with less than two chunks
+free, bad ``topics``) make it exit with status 2 at start, after one line on stderr naming the parameter
+and the reason. A write that fails while recording (the disk filled up: ENOSPC, EFBIG) stops the recorder
+at once with one line on stderr (``output_dir ...: write failed ...``) and exit status 3; the bag is left as
+after a crash (no summary, no metadata.yaml): every complete chunk is readable with ``read_bag_unfinished``.
+The other nodes do not depend on the recorder and keep running.
 """
 
 from __future__ import annotations
@@ -64,7 +69,7 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterUninitializedException,
 )
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -85,6 +90,7 @@ __all__ = [
     "NODE_NAME",
     "SUBSCRIPTION_DEPTH",
     "RecorderConfigError",
+    "RecorderWriteError",
     "TopicSpec",
     "parse_topic_specs",
     "qos_to_rosbag2",
@@ -97,6 +103,9 @@ NODE_NAME = "flexjoint_recorder"
 SUBSCRIPTION_DEPTH = 10000
 DRAIN_LIMIT = 1000  # queued messages one callback takes at most, so other topics and timers still run
 DEFAULT_CHUNK_SIZE_BYTES = 768 * 1024
+MIN_FREE_CHUNKS = 2  # refuse to start with less free space than this many chunks
+WRITE_ERROR_EXIT_STATUS = 3
+STOP_POLL_S = 0.1  # the main loop wakes up this often to see a stop signal
 _GRAPH_POLL_PERIOD_S = 0.5
 
 
@@ -109,6 +118,20 @@ class RecorderConfigError(ValueError):
         self.reason = reason
         shown = "" if value is None else f" {value!r}"
         super().__init__(f"{parameter}{shown} rejected: {reason}")
+
+
+class RecorderWriteError(Exception):
+    """Writing the bag failed while recording (``cause``: the OSError); the bag is left unfinished."""
+
+    def __init__(self, output_dir: Path, messages: int, cause: OSError):
+        self.output_dir = output_dir
+        self.messages = messages
+        self.cause = cause
+        reason = cause.strerror or str(cause)
+        super().__init__(
+            f"output_dir {str(output_dir)!r}: write failed after {messages} messages ({reason}); stopped "
+            "recording, the bag keeps every complete chunk (read it with bag_reader.read_bag_unfinished)"
+        )
 
 
 @dataclass(frozen=True)
@@ -188,6 +211,25 @@ def _parameter_schema() -> list[tuple[str, Any, ParameterDescriptor]]:
     ]
 
 
+def _check_free_space(output_dir: Path, chunk_size: int) -> None:
+    """Refuse a file system (of output_dir or its nearest existing parent) with less than MIN_FREE_CHUNKS
+    chunks of free space: the recording would fail at its first chunk."""
+    probe = output_dir
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        stat = os.statvfs(probe)
+    except OSError:
+        return  # the writer reports what is wrong with the path
+    free = stat.f_bavail * stat.f_frsize
+    if free < MIN_FREE_CHUNKS * chunk_size:
+        raise RecorderConfigError(
+            "output_dir", str(output_dir),
+            f"only {free} bytes free on its file system; need at least {MIN_FREE_CHUNKS} chunks "
+            f"({MIN_FREE_CHUNKS * chunk_size} bytes, chunk_size_bytes {chunk_size})",
+        )
+
+
 def _import_message(spec: TopicSpec) -> type:
     package, _, name = spec.type_name.split("/")
     try:
@@ -228,6 +270,7 @@ class FlexJointRecorder(Node):
             self._topics[spec.name] = (_TopicState(spec, definition), msg_type)
 
         self._ready_file = ready_file_path(output_dir)
+        self.write_error: RecorderWriteError | None = None
         self._drain_enabled = True
         self._writer = self._open_writer(output_dir, chunk_size)
 
@@ -282,10 +325,14 @@ class FlexJointRecorder(Node):
                                           "it exists and is not an empty directory")
         except OSError as err:
             raise RecorderConfigError("output_dir", str(output_dir), err.strerror or str(err)) from None
+        _check_free_space(output_dir, chunk_size)
         try:
             return Rosbag2McapWriter(output_dir, chunk_size=chunk_size)
         except BagOutputError as err:
             raise RecorderConfigError("output_dir", str(output_dir), err.reason) from None
+        except OSError as err:  # e.g. the file header does not fit: a full disk
+            reason = f"cannot write the bag file ({err.strerror or err})"
+            raise RecorderConfigError("output_dir", str(output_dir), reason) from None
 
     def _remove_ready_file(self) -> None:
         try:
@@ -311,11 +358,17 @@ class FlexJointRecorder(Node):
 
         def record(cdr: bytes, info: dict) -> None:
             log_time_ns = clock.now().nanoseconds
-            if not writer.has_topic(topic):
-                self._update_from_graph(state)
-                self._add_channel(state)
-            publish_time_ns = info.get("source_timestamp") or log_time_ns
-            writer.write(topic, cdr, log_time_ns, publish_time_ns)
+            try:
+                if not writer.has_topic(topic):
+                    self._update_from_graph(state)
+                    self._add_channel(state)
+                publish_time_ns = info.get("source_timestamp") or log_time_ns
+                writer.write(topic, cdr, log_time_ns, publish_time_ns)
+            except OSError as err:  # a full disk: stop at once, leave the bag as a crash would
+                handed = sum(writer.message_counts.values())
+                self.write_error = RecorderWriteError(self.output_dir, handed, err)
+                writer.abort()
+                raise self.write_error from None
 
         # Two parameters: rclpy then passes the MessageInfo dict (source_timestamp, received_timestamp,
         # publication_sequence_number, ...) along with the raw CDR bytes.
@@ -389,7 +442,11 @@ class FlexJointRecorder(Node):
         Stop spinning the node first: a message callback after close() raises.
         """
         counts = self.message_counts
-        if self._writer.closed:
+        if self._writer.closed:  # closed, or abandoned after a write error
+            try:
+                self._ready_file.unlink(missing_ok=True)
+            except OSError:
+                pass
             return counts
         for state, _ in self._topics.values():
             if not self._writer.has_topic(state.spec.name):
@@ -423,18 +480,33 @@ def main(args: list[str] | None = None) -> int:
     previous = {s: signal.signal(s, note_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=args)
     node = None
+    executor = None
     try:
         try:
             node = FlexJointRecorder()
         except RecorderConfigError as err:
             print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
             return 2
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
         try:
-            rclpy.spin(node)
+            # wake up every STOP_POLL_S: a stop signal takes effect even if the wait set's wake-up by rclpy's
+            # signal handler is lost (seen: an idle recorder blocked after SIGINT until killed)
+            while not stop_signals and node.context.ok():
+                try:
+                    executor.spin_once(timeout_sec=STOP_POLL_S)
+                except RuntimeError:  # RCLError: the context was shut down (a signal) while it waited
+                    if node.context.ok():
+                        raise
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except RecorderWriteError as err:
+            print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
+            return WRITE_ERROR_EXIT_STATUS
         return 0
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=0.0)
         if node is not None:
             if not node.context.ok():
                 # after a signal the context is shut down: a live node's logger would also try /rosout and

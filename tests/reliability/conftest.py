@@ -1,0 +1,232 @@
+"""Shared pieces of the reliability tests (project issue #6): a ROS context per test, a core-driven stand-in
+for the plant (`CoreLoop`) to feed crafted messages to a controller node, and process helpers.
+
+Discovery: tests/conftest.py puts the session on its own ROS_DOMAIN_ID, localhost only. The multi-process
+tests connect the test process's participant with node processes started later; Fast DDS connects a new
+participant to an older one at the older one's next announcement (3 s by default), so the announcement
+profile of the demo (scripts/fastdds_localhost_discovery.xml, every 0.25 s) is set here, at collection, before
+any participant of this process exists (unless FASTRTPS_DEFAULT_PROFILES_FILE is set already).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+
+from flexjoint_controller import conversions, topics
+from flexjoint_core.assembly import build_plant
+from flexjoint_core.simulation import load_params, scenario_path
+from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+
+ROOT = Path(__file__).resolve().parents[2]
+INSTALL = ROOT / "ros2_ws" / "install"
+DISCOVERY_PROFILE = ROOT / "scripts" / "fastdds_localhost_discovery.xml"
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
+
+
+def executable(pkg: str, exe: str) -> str:
+    """The installed console script, as `ros2 run pkg exe` would start it."""
+    return str(INSTALL / pkg / "lib" / pkg / exe)
+
+
+def spin_until(executor, predicate, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.005)
+    return bool(predicate())
+
+
+def spin_for(executor, duration_s: float) -> None:
+    deadline = time.monotonic() + duration_s
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.005)
+
+
+def params_file_args(scenario: str = "ideal") -> list[str]:
+    return ["--ros-args", "--params-file", str(scenario_path(scenario))]
+
+
+def diag_values(status) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+class CoreLoop:
+    """Stands in for the plant node: the core plant (`build_plant`, as simulate() builds it) publishes its
+    state and contact wrench of sample k and steps with the torque that answers k. Crafted messages can be
+    published in between with `publish_state` / `publish_wrench`.
+
+    Collects every TorqueCommand (answers by step, holding commands separately) and every /diagnostics
+    status of the controller.
+    """
+
+    def __init__(self, node, executor, scenario: str = "ideal", overrides: dict | None = None):
+        params = load_params(scenario, overrides)
+        self.params = params
+        setup = build_plant(params["flexjoint_plant"])
+        self.plant, self.state, self.robot = setup.plant, setup.state0, setup.robot
+        self.normal = np.array(setup.constraint.normal, dtype=float)
+        self.h = params["flexjoint_plant"]["h_s"]
+        self.k = 0
+        self.executor = executor
+        self.torques: dict[int, TorqueCommand] = {}
+        self.torque_log: list[TorqueCommand] = []  # every torque message, in arrival order
+        self.holding: list[TorqueCommand] = []
+        self.diagnostics: list = []  # DiagnosticStatus of flexjoint_controller
+        self.history: list = []  # (state, lambda, torque) per stepped sample
+        self.state_pub = node.create_publisher(FlexJointState, topics.STATE, topics.LOOP_QOS)
+        self.wrench_pub = node.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, topics.LOOP_QOS)
+        node.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, topics.LOOP_QOS)
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, topics.DIAGNOSTICS_QOS)
+
+    def _on_torque(self, msg: TorqueCommand) -> None:
+        self.torque_log.append(msg)
+        if conversions.is_holding_command(msg):
+            self.holding.append(msg)
+        else:
+            self.torques[msg.step] = msg
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        self.diagnostics.extend(s for s in msg.status if s.name == "flexjoint_controller")
+
+    def wait_matched(self, timeout_s: float = 5.0) -> None:
+        assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s)
+
+    def lam(self) -> np.ndarray:
+        return self.plant.contact_force(self.state)
+
+    def state_msg(self, k: int | None = None, **replace) -> FlexJointState:
+        """The FlexJointState of the current plant state, as sample k (default: the current one); fields
+        given by keyword replace the computed ones (crafted messages)."""
+        k = self.k if k is None else k
+        s = self.state
+        msg = conversions.flexjoint_state_msg(
+            k, conversions.sample_time_ns(k, self.h), s.theta, s.theta_dot, s.psi, s.psi_dot, self.lam()
+        )
+        for name, value in replace.items():
+            setattr(msg, name, value)
+        return msg
+
+    def wrench_msg(self, k: int | None = None, lam=None) -> WrenchStamped:
+        k = self.k if k is None else k
+        lam = self.lam() if lam is None else lam
+        return conversions.contact_wrench_msg(conversions.sample_time_ns(k, self.h), self.normal, lam)
+
+    def publish_state(self, msg: FlexJointState) -> None:
+        self.state_pub.publish(msg)
+
+    def publish_wrench(self, msg: WrenchStamped) -> None:
+        self.wrench_pub.publish(msg)
+
+    def publish_sample(self, k: int | None = None) -> int:
+        """Publish the wrench and the state of the current plant state as sample k (default: self.k)."""
+        k = self.k if k is None else k
+        self.wrench_pub.publish(self.wrench_msg(k))
+        self.state_pub.publish(self.state_msg(k))
+        return k
+
+    def wait_torque(self, k: int, timeout_s: float = 5.0) -> TorqueCommand:
+        assert spin_until(self.executor, lambda: k in self.torques, timeout_s), f"no torque for step {k}"
+        return self.torques[k]
+
+    def advance(self, torque: np.ndarray) -> None:
+        """Hold `torque` over one period: the next plant state, sample k + 1."""
+        self.state = self.plant.step(self.state, np.asarray(torque, dtype=float))
+        self.k += 1
+
+    def step(self, publish: bool = True) -> np.ndarray:
+        """One lockstep sample: publish k (unless publish=False: the state is lost and the last torque is
+        held), wait for its answer, advance. Returns the torque held."""
+        k = self.k
+        if publish:
+            self.publish_sample(k)
+            torque = np.array(self.wait_torque(k).torque)
+        else:
+            torque = np.array(self.history[-1][2]) if self.history else self.robot.K * (
+                self.state.psi - self.state.theta
+            )
+        self.history.append((self.state, self.lam(), torque))
+        self.advance(torque)
+        return torque
+
+    def levels(self) -> list[bytes]:
+        return [s.level for s in self.diagnostics]
+
+
+# Tests that SIGKILL a node process use a domain of their own: a killed participant stays in the other
+# participants' graph until its lease expires (20 s by default), and its endpoints would hold up the start
+# of later runs on the session's domain (the plant waits for every endpoint the graph shows to be matched).
+# The session domains are 101..199 (tests/conftest.py), the isolation test's 200..213 and 216..229.
+_OWN_DOMAIN_BASE = {"restart": 214, "recorder_faults": 215}
+
+
+def own_domain(name: str) -> int:
+    """A domain for one test module, outside the session's and the isolation test's domains (<= 232)."""
+    return _OWN_DOMAIN_BASE[name] + 16 * (os.getpid() % 2)
+
+
+@pytest.fixture
+def ros(request):
+    """A fresh rclpy context and executor on the session's domain (or the module's OWN_DOMAIN); nodes passed
+    to `add` are destroyed at the end."""
+    context = rclpy.Context()
+    domain = getattr(request.module, "OWN_DOMAIN", None)
+    if domain is None:
+        rclpy.init(context=context)
+    else:
+        rclpy.init(context=context, domain_id=domain)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+
+    def add(node):
+        nodes.append(node)
+        executor.add_node(node)
+        return node
+
+    def probe(name: str = "fj_rel_probe"):
+        return add(rclpy.create_node(f"{name}_{len(nodes)}", context=context))
+
+    ns = SimpleNamespace(context=context, executor=executor, add=add, probe=probe)
+    try:
+        yield ns
+    finally:
+        executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture(scope="session")
+def helpers():
+    return SimpleNamespace(
+        CoreLoop=CoreLoop,
+        spin_until=spin_until,
+        spin_for=spin_for,
+        params_file_args=params_file_args,
+        diag_values=diag_values,
+        executable=executable,
+        stop_process=stop_process,
+        own_domain=own_domain,
+        ROOT=ROOT,
+    )
+
+
+def stop_process(proc: subprocess.Popen, sig=signal.SIGINT, timeout_s: float = 10.0) -> tuple[str, str]:
+    """Signal a process (if still running), wait; kill it if it does not exit. Returns (stdout, stderr)."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()

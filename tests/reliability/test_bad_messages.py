@@ -1,0 +1,335 @@
+"""Bad messages at run time, launch-free: a controller node in this process fed by the core plant (`CoreLoop`)
+with crafted messages in between. The controller refuses them, counts them per reason on /diagnostics (WARN),
+never publishes a non-finite torque, and keeps running: the loop's torques stay bitwise those of simulate()
+(a refused message changes nothing) except where the fault changes what the controller may use (a refused
+wrench: the last valid force; a lost or restarted sample: a bumpless restart).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.parameter import Parameter
+
+from flexjoint_controller import conversions, topics
+from flexjoint_controller.controller_node import ControllerNode
+from flexjoint_controller.trajectory_node import TrajectoryNode
+from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.simulation import load_params, simulate
+from flexjoint_core.trajectory import trajectory_to_dict
+from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_plant.plant_node import PlantNode
+
+SAMPLES = 12
+BAD_AT = 5  # the crafted message goes out just before the good sample 5
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """simulate() of the ideal scenario: the torques a fault-free loop gives."""
+    return simulate("ideal", {"flexjoint_plant": {"duration_s": 0.05}})
+
+
+def _trajectory_msg() -> HybridTrajectoryMsg:
+    return conversions.trajectory_to_msg(build_trajectory(load_params("ideal")["flexjoint_trajectory"]))
+
+
+def _setup(ros, helpers, overrides=()):
+    controller = ros.add(ControllerNode(
+        cli_args=helpers.params_file_args(), parameter_overrides=list(overrides), context=ros.context
+    ))
+    probe = ros.probe()
+    loop = helpers.CoreLoop(probe, ros.executor)
+    traj_pub = probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
+    traj_pub.publish(_trajectory_msg())
+    assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, 5.0)
+    loop.wait_matched()
+    return controller, loop, traj_pub
+
+
+def _last_values(loop, helpers) -> dict[str, str]:
+    assert loop.diagnostics, "no /diagnostics"
+    return helpers.diag_values(loop.diagnostics[-1])
+
+
+def _assert_all_torques_finite(loop) -> None:
+    assert loop.torque_log
+    for msg in loop.torque_log:
+        assert len(msg.torque) == 3 and all(math.isfinite(v) for v in msg.torque), msg
+
+
+def _assert_equals_reference(loop, reference, steps) -> None:
+    for k in steps:
+        got = np.array(loop.torques[k].torque)
+        np.testing.assert_array_equal(got, reference.torque[k], err_msg=f"step {k}")
+
+
+def _craft(loop, kind: str):
+    z3 = [0.0, 0.0, 0.0]
+    if kind == "nan_theta":
+        return loop.state_msg(theta=[math.nan, 0.0, 0.0]), "rejected: state non-finite"
+    if kind == "inf_psi_dot":
+        return loop.state_msg(psi_dot=[0.0, math.inf, 0.0]), "rejected: state non-finite"
+    if kind == "nan_contact_force":
+        return loop.state_msg(contact_force=[math.nan]), "rejected: state non-finite"
+    if kind == "short_theta":
+        return loop.state_msg(theta=[0.1, 0.2]), "rejected: state wrong length"
+    if kind == "long_psi":
+        return loop.state_msg(psi=z3 + [0.0]), "rejected: state wrong length"
+    if kind == "two_contact_forces":
+        return loop.state_msg(contact_force=[1.0, 2.0]), "rejected: state wrong length"
+    if kind == "stamp_not_k_h":
+        msg = loop.state_msg()
+        conversions.set_stamp(msg.header.stamp, conversions.sample_time_ns(loop.k + 3, loop.h))
+        return msg, "rejected: state stamp not k h"
+    raise AssertionError(kind)
+
+
+@pytest.mark.parametrize("kind", ["nan_theta", "inf_psi_dot", "nan_contact_force", "short_theta", "long_psi",
+                                  "two_contact_forces", "stamp_not_k_h"])
+def test_bad_state_message_rejected_and_counted(ros, helpers, reference, kind):
+    controller, loop, _ = _setup(ros, helpers)
+    for _ in range(BAD_AT):
+        loop.step()
+    bad, key = _craft(loop, kind)
+    loop.publish_state(bad)
+    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 1, 5.0)
+    assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.WARN in loop.levels(), 5.0)
+    warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN][0]
+    values = helpers.diag_values(warn)
+    assert values[key] == "1" and values["rejected messages"] == "1", values
+    assert "FlexJointState" in values["last error"]
+    for _ in range(BAD_AT, SAMPLES):
+        loop.step()
+    _assert_all_torques_finite(loop)
+    assert len(loop.torque_log) == SAMPLES  # nothing answered the refused message
+    _assert_equals_reference(loop, reference, range(SAMPLES))  # and it changed nothing
+    assert _last_values(loop, helpers)["rejected messages"] == "1"
+    assert controller.samples == SAMPLES and controller.errors == 0
+
+
+def test_duplicate_state_rejected(ros, helpers, reference):
+    controller, loop, _ = _setup(ros, helpers)
+    for _ in range(BAD_AT):
+        loop.step()
+    again = loop.history[-1][0]  # re-send sample BAD_AT - 1, exactly as it was
+    t_ns = conversions.sample_time_ns(BAD_AT - 1, loop.h)
+    msg = conversions.flexjoint_state_msg(BAD_AT - 1, t_ns, again.theta, again.theta_dot, again.psi,
+                                          again.psi_dot, loop.history[-1][1])
+    loop.publish_wrench(loop.wrench_msg(BAD_AT - 1, loop.history[-1][1]))
+    loop.publish_state(msg)
+    assert helpers.spin_until(ros.executor, lambda: controller.rejections["state duplicate"] == 1, 5.0)
+    for _ in range(BAD_AT, SAMPLES):
+        loop.step()
+    assert [m.step for m in loop.torque_log] == list(range(SAMPLES))
+    _assert_equals_reference(loop, reference, range(SAMPLES))
+    assert controller.restarts["step went back"] == 0
+
+
+@pytest.mark.parametrize("bad_at", [5, 30])
+def test_bad_wrench_rejected_steps_with_extrapolated_force(ros, helpers, reference, bad_at):
+    """The force rise is fastest near k = 30 (25 ms into the 50 ms cycloid); the extrapolated force keeps the
+    torque within 5 N m of the fault-free loop (holding the last force instead: 8 and 92 N m)."""
+    controller, loop, _ = _setup(ros, helpers)
+    samples = bad_at + 10
+    for _ in range(bad_at):
+        loop.step()
+    loop.publish_wrench(loop.wrench_msg(lam=np.array([math.nan])))
+    loop.publish_state(loop.state_msg())
+    torque = np.array(loop.wait_torque(bad_at).torque)
+    assert controller.rejections["wrench non-finite"] == 1 and controller.errors == 0
+    loop.history.append((loop.state, loop.lam(), torque))
+    loop.advance(torque)
+    for _ in range(bad_at + 1, samples):
+        loop.step()
+    _assert_all_torques_finite(loop)
+    _assert_equals_reference(loop, reference, range(bad_at))
+    deviation = np.abs(np.array([loop.torques[k].torque for k in range(bad_at, samples)])
+                       - reference.torque[bad_at:samples]).max()
+    print(f"\nwrench refused at step {bad_at}: max torque deviation {deviation:.3g} N m")
+    assert deviation < 5.0
+    values = _last_values(loop, helpers)
+    assert values["rejected: wrench non-finite"] == "1"
+
+
+def test_bad_wrench_before_any_valid_one_gives_holding_torque_error(ros, helpers):
+    """No valid force to start from: the holding torque and ERROR until a valid wrench arrives."""
+    controller, loop, _ = _setup(ros, helpers)
+    loop.publish_wrench(loop.wrench_msg(lam=np.array([math.inf])))
+    loop.publish_state(loop.state_msg())
+    torque = np.array(loop.wait_torque(0).torque)
+    np.testing.assert_array_equal(torque, loop.robot.K * (loop.state.psi - loop.state.theta))
+    assert controller.errors == 1 and controller.restarts["start"] == 0
+    assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.ERROR in loop.levels(), 5.0)
+    loop.history.append((loop.state, loop.lam(), torque))
+    loop.advance(torque)
+    loop.step()  # a valid wrench: the controller starts (bumplessly, at k = 1: WARN for that sample)
+    assert controller.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
+    assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.WARN, 5.0)
+    loop.step()
+    assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, 5.0)
+
+
+def test_step_going_back_restart_counted_and_bumpless(ros, helpers, reference):
+    """A sample index that goes back is a new plant run: the controller restarts from the measured state
+    (from rest at k = 0, exactly as simulate() starts) and counts it."""
+    controller, loop, _ = _setup(ros, helpers)
+    for _ in range(SAMPLES):
+        loop.step()
+    first_run = {k: np.array(loop.torques[k].torque) for k in range(SAMPLES)}
+    loop2 = helpers.CoreLoop(ros.probe(), ros.executor)  # a new plant run from the initial state
+    loop2.wait_matched()
+    for _ in range(SAMPLES):
+        loop2.step()
+    assert controller.restarts["step went back"] == 1 and controller.rejected == 0
+    for k in range(SAMPLES):
+        np.testing.assert_array_equal(np.array(loop2.torques[k].torque), first_run[k])
+    _assert_equals_reference(loop2, reference, range(SAMPLES))
+    assert helpers.spin_until(ros.executor, lambda: loop.diagnostics, 2.0)
+    assert helpers.diag_values(loop.diagnostics[-1])["restarts: step went back"] in ("0", "1")
+
+
+def test_drop_of_one_state_restarts_bumplessly_and_counts_the_gap(ros, helpers):
+    controller, loop, _ = _setup(ros, helpers)
+    for _ in range(BAD_AT):
+        loop.step()
+    loop.step(publish=False)  # lost: the plant holds the last torque over it
+    for _ in range(BAD_AT + 1, SAMPLES):
+        loop.step()
+    assert controller.restarts["sample gap"] == 1 and controller.lost_samples == 1
+    assert sorted(loop.torques) == [k for k in range(SAMPLES) if k != BAD_AT]
+    _assert_all_torques_finite(loop)
+
+
+def _segment_fault(msg: HybridTrajectoryMsg, kind: str) -> None:
+    if kind == "overlapping":
+        msg.motion[1].segments[1].start_time = 0.04  # segments[0] ends at 0.05
+    elif kind == "unordered":
+        msg.force[0].segments = list(reversed(msg.force[0].segments))
+    elif kind == "nan_value":
+        msg.motion[0].segments[1].end_value = math.nan
+    elif kind == "three_motion_channels":
+        msg.motion = list(msg.motion) + [msg.motion[0]]
+    elif kind == "unknown_kind":
+        msg.force[0].segments[0].kind = 9
+    else:
+        raise AssertionError(kind)
+
+
+@pytest.mark.parametrize("kind", ["overlapping", "unordered", "nan_value", "three_motion_channels",
+                                  "unknown_kind"])
+def test_bad_trajectory_rejected_previous_kept(ros, helpers, reference, kind):
+    controller, loop, traj_pub = _setup(ros, helpers)
+    for _ in range(BAD_AT):
+        loop.step()
+    before = controller.controller
+    bad = _trajectory_msg()
+    _segment_fault(bad, kind)
+    traj_pub.publish(bad)
+    assert helpers.spin_until(ros.executor, lambda: controller.rejections["trajectory invalid"] == 1, 5.0)
+    assert controller.controller is before
+    for _ in range(BAD_AT, SAMPLES):
+        loop.step()
+    _assert_equals_reference(loop, reference, range(SAMPLES))
+    warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN]
+    assert warn and "trajectory refused (keeping the previous one)" in helpers.diag_values(warn[0])[
+        "last error"]
+    assert controller.restarts["new trajectory"] == 0
+
+
+def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, reference):
+    """60 refused messages of every kind between 30 good samples: every torque finite, every good sample
+    answered exactly as simulate(), the counts per reason on /diagnostics."""
+    controller, loop, traj_pub = _setup(ros, helpers)
+    rng = np.random.default_rng(6)
+    kinds = ["nan_theta", "inf_psi_dot", "nan_contact_force", "short_theta", "long_psi", "two_contact_forces",
+             "stamp_not_k_h"]
+    sent: dict[str, int] = {}
+    for _ in range(30):
+        for _ in range(2):
+            kind = kinds[rng.integers(len(kinds))]
+            msg, key = _craft(loop, kind)
+            sent[key] = sent.get(key, 0) + 1
+            loop.publish_state(msg)
+        loop.step()
+    bad = _trajectory_msg()
+    _segment_fault(bad, "overlapping")
+    traj_pub.publish(bad)
+    loop.step()
+    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 61, 5.0)
+    _assert_all_torques_finite(loop)
+    assert sorted(loop.torques) == list(range(31)) and len(loop.torque_log) == 31
+    _assert_equals_reference(loop, reference, range(31))
+    loop.step()  # one more sample, so that /diagnostics carries the final counts (a level change)
+    def final_counts() -> bool:
+        return helpers.diag_values(loop.diagnostics[-1])["rejected messages"] == "61"
+
+    assert helpers.spin_until(ros.executor, final_counts, 5.0)
+    values = helpers.diag_values(loop.diagnostics[-1])
+    for key, count in sent.items():
+        assert values[key] == str(count), (key, values)
+    assert values["rejected: trajectory invalid"] == "1"
+    levels = set(loop.levels())
+    assert DiagnosticStatus.WARN in levels and loop.levels()[-1] == DiagnosticStatus.OK
+
+
+def test_plant_rejects_bad_torque_commands(ros, helpers):
+    """The plant ignores (and counts) a torque with NaN, the wrong length, or answering another sample; it
+    waits for the answer (lockstep) and never integrates a bad torque."""
+    plant = ros.add(PlantNode(
+        cli_args=helpers.params_file_args(),
+        parameter_overrides=[Parameter("duration_s", value=0.005), Parameter("timeout_s", value=5.0)],
+        context=ros.context,
+    ))
+    probe = ros.probe()
+    pub = probe.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
+    states = {}
+    probe.create_subscription(FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m),
+                              topics.LOOP_QOS)
+    assert helpers.spin_until(ros.executor, lambda: 0 in states, 5.0)
+    stamp = states[0].header.stamp
+    hold = plant._robot.K * (np.array(states[0].psi) - np.array(states[0].theta))  # the static torque
+    good = conversions.torque_command_msg(0, stamp, hold)
+    bad = [
+        conversions.torque_command_msg(0, stamp, [math.nan, 0.0, 0.0]),
+        conversions.torque_command_msg(0, stamp, [1.0, 2.0]),
+        conversions.torque_command_msg(7, stamp, [1.0, 2.0, 3.0]),  # answers no published sample
+    ]
+    for msg in bad:
+        pub.publish(msg)
+    assert helpers.spin_until(ros.executor, lambda: plant.ignored == 3, 5.0)
+    assert plant.k == 0 and 1 not in states
+    pub.publish(good)
+    assert helpers.spin_until(ros.executor, lambda: 1 in states, 5.0)
+    for k in range(1, plant.steps):
+        assert helpers.spin_until(ros.executor, lambda k=k: k in states, 5.0)
+        pub.publish(conversions.torque_command_msg(k, states[k].header.stamp, hold))
+    assert helpers.spin_until(ros.executor, lambda: plant.finished.done(), 5.0)
+    assert plant.ignored == 3 and plant.misses == 0 and not plant.failure
+    assert all(np.all(np.isfinite(np.array(s.theta))) for s in states.values())
+
+
+def test_segments_file_trajectory_equals_the_paper_one_and_bad_file_rejected(ros, helpers, tmp_path):
+    """trajectory.segments_path: a YAML file of segments (trajectory_from_dict schema) is published like the
+    built-in trajectory. A file with overlapping segments is refused at start, naming the segment."""
+    core = build_trajectory(load_params("ideal")["flexjoint_trajectory"])
+    path = tmp_path / "segments.yaml"
+    path.write_text(yaml.safe_dump(trajectory_to_dict(core)))
+    segments = [Parameter("trajectory.segments_path", value=str(path))]
+    node = ros.add(TrajectoryNode(cli_args=helpers.params_file_args(), context=ros.context,
+                                  parameter_overrides=segments))
+    assert trajectory_to_dict(node.trajectory) == trajectory_to_dict(core)
+    doc = trajectory_to_dict(core)
+    doc["force"][0]["segments"][1]["start_time_s"] = 0.049  # overlaps segments[0] (ends at 0.05)
+    bad = tmp_path / "bad_segments.yaml"
+    bad.write_text(yaml.safe_dump(doc))
+    field = r"^trajectory\.segments_path\[force\[0\]\.segments\[1\]\.start_time_s\]: got 0\.049"
+    with pytest.raises(ConfigError, match=field):
+        TrajectoryNode(cli_args=helpers.params_file_args(), context=ros.context,
+                       parameter_overrides=[Parameter("trajectory.segments_path", value=str(bad))])

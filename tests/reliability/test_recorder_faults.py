@@ -1,0 +1,293 @@
+"""Recorder faults, with the installed recorder executables recording a lockstep run of the plant, controller
+and trajectory nodes in this process (one module fixture, one run of 0.5 s = 501 samples):
+
+- A, B: stopped by SIGINT / SIGTERM after the run: a complete, readable bag holding every message.
+- C: SIGKILL mid-run (chunk_size_bytes 16 KiB): the file without summary reads up to its last complete chunk;
+  the loss is at most one chunk of message records (16384 B / 43 B, the smallest record, a /clock message: 381
+  messages; at the default 768 KiB chunk 18,289 messages, or about 620 samples of this loop at ~1.26 kB per
+  sample of its 7 per-sample topics).
+- D: an output path under a regular file, started during the run: one clear stderr line, exit 2 at once.
+- E: the disk fills up mid-run (RLIMIT_FSIZE 100 kB: writes fail with EFBIG as on a full disk): one clear
+  stderr line, exit 3 at once; the bag, left as after a crash, reads up to its last complete chunk.
+- F: a full disk at start (RLIMIT_FSIZE 0: the file header cannot be written): one clear line, exit 2 at once.
+Through all of it the loop runs on: the plant completes every sample without a miss.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import resource
+import signal
+import subprocess
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from flexjoint_controller.controller_node import ControllerNode
+from flexjoint_controller.trajectory_node import TrajectoryNode
+from flexjoint_plant.plant_node import PlantNode
+from flexjoint_tools import recorder as recorder_module
+from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
+from flexjoint_tools.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
+
+DURATION_S = 0.5
+SAMPLES = int(round(DURATION_S / 0.001)) + 1
+CHUNK = 16 * 1024
+SMALLEST_RECORD = 43  # MCAP message record of a /clock message: 31 B of record header + 12 B of CDR
+FSIZE_MID_RUN = 100_000
+KILL_AT = 250
+AT_ONCE_S = 5.0  # a refused start exits within this (measured ~1 s)
+OWN_DOMAIN = 215 + 16 * (os.getpid() % 2)  # conftest.own_domain("recorder_faults"): a killed recorder stays
+#                                            in the graph for its lease (20 s)
+TOPICS = [
+    "/clock:rosgraph_msgs/msg/Clock",
+    "/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
+    "/joint_states:sensor_msgs/msg/JointState",
+    "/flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped",
+    "/flexjoint/torque:flexjoint_msgs/msg/TorqueCommand",
+    "/flexjoint/controller_state:flexjoint_msgs/msg/ControllerState",
+    "/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory",
+    "/flexjoint/reference:flexjoint_msgs/msg/HybridReference",
+    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+]
+PER_SAMPLE = ["/clock", "/flexjoint/state", "/joint_states", "/flexjoint/contact_wrench", "/flexjoint/torque",
+              "/flexjoint/controller_state", "/flexjoint/reference"]
+
+
+def _recorder(helpers, tmp, name, chunk=None, fsize=None, bag=None):
+    bag = tmp / name if bag is None else bag
+    topics = ", ".join(f'"{t}"' for t in TOPICS)
+    cmd = [helpers.executable("flexjoint_tools", "recorder"), "--ros-args", "--disable-external-lib-logs",
+           "-p", f"output_dir:={bag}", "-p", f"topics:=[{topics}]",
+           "-p", 'transient_local_topics:=["/flexjoint/trajectory"]']
+    if chunk:
+        cmd += ["-p", f"chunk_size_bytes:={chunk}"]
+
+    def limit():
+        if fsize is not None:  # Python ignores SIGXFSZ: a write beyond the limit fails with EFBIG
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+
+    if fsize == 0:  # no regular file can take a byte: its output goes to pipes (it is one line)
+        out = err = subprocess.PIPE
+    else:
+        out = open(tmp / f"{name}.out", "w")  # noqa: SIM115 - closed in the fixture
+        err = open(tmp / f"{name}.err", "w")  # noqa: SIM115
+    env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(OWN_DOMAIN))
+    proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, preexec_fn=limit, env=env)
+    files = () if fsize == 0 else (out, err)
+    return SimpleNamespace(proc=proc, bag=bag, files=files, err_path=tmp / f"{name}.err",
+                           started=time.monotonic(), ended=None, stderr=None)
+
+
+def _own_lines(stderr: str) -> list[str]:
+    """The recorder's own stderr lines: not Fast DDS's complaints that its shared-memory transport cannot
+    allocate under RLIMIT_FSIZE (it falls back to UDP)."""
+    return [line for line in stderr.splitlines() if "RTPS_" not in line and line.strip()]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, helpers):
+    assert OWN_DOMAIN == helpers.own_domain("recorder_faults")
+    tmp = tmp_path_factory.mktemp("recorder_faults")
+    (tmp / "a_file").write_text("")
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=OWN_DOMAIN)
+    executor = SingleThreadedExecutor(context=context)
+    nodes, recs = [], {}
+
+    def spin_until(predicate, timeout_s):
+        return helpers.spin_until(executor, predicate, timeout_s)
+
+    def note_exits():
+        for r in recs.values():
+            if r.ended is None and r.proc.poll() is not None:
+                r.ended = time.monotonic()
+
+    try:
+        args = helpers.params_file_args()
+        duration = [Parameter("duration_s", value=DURATION_S)]
+        trajectory = TrajectoryNode(cli_args=args, parameter_overrides=duration, context=context)
+        controller = ControllerNode(cli_args=args, context=context)
+        for node in (trajectory, controller):
+            nodes.append(node)
+            executor.add_node(node)
+        recs["A"] = _recorder(helpers, tmp, "A")
+        recs["B"] = _recorder(helpers, tmp, "B")
+        recs["C"] = _recorder(helpers, tmp, "C", chunk=CHUNK)
+        recs["E"] = _recorder(helpers, tmp, "E", chunk=CHUNK, fsize=FSIZE_MID_RUN)
+        for name in "ABCE":
+            assert spin_until(lambda n=name: ready_file_path(recs[n].bag).is_file() or recs[n].proc.poll()
+                              is not None, 30.0), name
+            assert recs[name].proc.poll() is None, recs[name].err_path.read_text()
+        # every recorder matched (the controller's torque publisher sees 4 subscriptions) before sample 0
+        assert spin_until(lambda: controller._torque_pub.get_subscription_count() >= 4, 20.0)
+        assert spin_until(lambda: controller.controller is not None, 10.0)
+        plant = PlantNode(cli_args=args, context=context, parameter_overrides=duration + [
+            Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=5.0)])
+        nodes.append(plant)
+        executor.add_node(plant)
+        assert spin_until(lambda: plant.k >= 10, 30.0)
+        recs["D"] = _recorder(helpers, tmp, "D", bag=tmp / "a_file" / "bag")  # under a regular file
+        recs["F"] = _recorder(helpers, tmp, "F", chunk=CHUNK, fsize=0)
+        killed = None
+        while not plant.finished.done():
+            executor.spin_once(timeout_sec=0.005)
+            note_exits()
+            if killed is None and plant.k >= KILL_AT:
+                recs["C"].proc.send_signal(signal.SIGKILL)
+                killed = (time.time_ns(), plant.k)
+        spin_until(lambda: False, 0.5)  # let the recorders take what is queued
+        note_exits()
+        import sys as _sys
+        _st = Path(f"/proc/{recs['A'].proc.pid}/status").read_text()
+        print("DEBUG pytest SIGINT:", signal.getsignal(signal.SIGINT), [ln for ln in _st.splitlines()
+              if ln.startswith(("SigIgn", "SigCgt", "SigBlk", "State"))], file=_sys.stderr)
+        recs["A"].proc.send_signal(signal.SIGINT)
+        recs["B"].proc.send_signal(signal.SIGTERM)
+        try:
+            recs["A"].proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            import glob as _glob
+            import sys as _sys
+            pid = recs["A"].proc.pid
+            for task in sorted(_glob.glob(f"/proc/{pid}/task/*")):
+                try:
+                    comm = Path(task, "comm").read_text().strip()
+                    wchan = Path(task, "wchan").read_text().strip()
+                    stack = Path(task, "stack").read_text().strip().splitlines()[:3]
+                except OSError:
+                    continue
+                print("DEBUG A task", task, comm, wchan, stack, file=_sys.stderr)
+        for name, r in recs.items():
+            try:
+                if name == "F":
+                    r.stderr = r.proc.communicate(timeout=15)[1]
+                else:
+                    r.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                r.proc.kill()
+                r.proc.communicate()
+            note_exits()
+        yield SimpleNamespace(plant=plant, controller=controller, recs=recs, killed=killed, tmp=tmp)
+    finally:
+        for r in recs.values():
+            if r.proc.poll() is None:
+                r.proc.kill()
+                r.proc.wait()
+            for f in r.files:
+                f.close()
+        executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_recorder_faults_do_not_stop_the_loop_no_drop(run):
+    plant, controller = run.plant, run.controller
+    assert plant.finished.done() and not plant.failure
+    assert plant.k == SAMPLES - 1 and plant.misses == 0 and plant.ignored == 0
+    assert controller.rejected == 0 and controller.errors == 0
+
+
+@pytest.mark.parametrize("name, sig", [("A", "SIGINT"), ("B", "SIGTERM")])
+def test_recorder_stop_signal_bag_complete_no_drop(run, name, sig):
+    rec = run.recs[name]
+    err = rec.err_path.read_text()
+    assert rec.proc.returncode == 0, err
+    assert f"stopping on {sig}" in err
+    counts = topic_counts(rec.bag)
+    for topic in PER_SAMPLE:
+        assert counts[topic] == SAMPLES, (topic, counts)
+    assert counts["/flexjoint/trajectory"] == 1 and counts["/diagnostics"] >= 2
+    bag = read_bag(rec.bag)
+    assert [m.step for _, m in bag["/flexjoint/state"]] == list(range(SAMPLES))
+    assert [m.step for _, m in bag["/flexjoint/torque"]] == list(range(SAMPLES))
+    assert (rec.bag / "metadata.yaml").is_file() and not ready_file_path(rec.bag).exists()
+
+
+def test_recorder_crash_sigkill_mid_run_keeps_complete_chunks(run):
+    rec, complete = run.recs["C"], read_bag(run.recs["A"].bag)
+    assert rec.proc.returncode == -signal.SIGKILL
+    assert not (rec.bag / "metadata.yaml").exists()
+    kill_ns, kill_k = run.killed
+    got = read_bag_unfinished(rec.bag)
+    recovered = sum(len(v) for v in got.values())
+    # what the complete bag A holds up to the kill: what C had received then, give or take the last
+    # few ms of delivery
+    before = sum(1 for msgs in complete.values() for t, _ in msgs if t <= kill_ns - 20_000_000)
+    bound = CHUNK // SMALLEST_RECORD
+    for topic, msgs in got.items():
+        if topic in ("/flexjoint/state", "/flexjoint/torque", "/flexjoint/controller_state",
+                     "/flexjoint/reference"):  # those with a step field
+            steps = [m.step for _, m in msgs]
+            assert steps == list(range(len(steps))), topic  # an intact prefix
+    print(f"\nrecorder SIGKILLed at sample {kill_k}: {recovered} messages recovered, {before} recorded by A "
+          f"until 20 ms before the kill; bound on the loss {bound} messages ({CHUNK} B chunks)")
+    assert recovered >= before - bound
+    assert len(got["/flexjoint/state"]) >= 1
+
+
+def test_recorder_bad_output_path_rejected_at_once_while_plant_runs(run):
+    rec = run.recs["D"]
+    lines = _own_lines(rec.err_path.read_text())
+    assert rec.proc.returncode == 2
+    assert len(lines) == 1 and lines[0].startswith("flexjoint_recorder: output_dir") and "a_file" in lines[0]
+    assert rec.ended - rec.started < AT_ONCE_S
+    assert run.plant.misses == 0
+
+
+def test_recorder_full_disk_at_start_rejected_at_once(run):
+    rec = run.recs["F"]
+    lines = _own_lines(rec.stderr)
+    assert rec.proc.returncode == 2, rec.stderr
+    assert len(lines) == 1 and "output_dir" in lines[0] and "File too large" in lines[0], lines
+    assert rec.ended - rec.started < AT_ONCE_S
+
+
+def test_recorder_full_disk_mid_run_fault_exits_3_bag_readable(run):
+    rec = run.recs["E"]
+    lines = _own_lines(rec.err_path.read_text())
+    assert rec.proc.returncode == recorder_module.WRITE_ERROR_EXIT_STATUS, rec.err_path.read_text()
+    [line] = [line for line in lines if line.startswith("flexjoint_recorder:")]
+    assert "write failed" in line and "File too large" in line
+    assert not (rec.bag / "metadata.yaml").exists()
+    mcap = next(rec.bag.glob("*.mcap"))
+    assert mcap.stat().st_size <= FSIZE_MID_RUN
+    got = read_bag_unfinished(rec.bag)
+    steps = [m.step for _, m in got["/flexjoint/state"]]
+    assert steps and steps == list(range(len(steps)))
+    handed = int(re.search(r"write failed after (\d+) messages", line).group(1))
+    readable = sum(len(v) for v in got.values())
+    assert handed - CHUNK // SMALLEST_RECORD <= readable <= handed  # lost: the chunk being written
+    assert rec.ended is not None and rec.ended < time.monotonic()
+    print(f"\ndisk full at {FSIZE_MID_RUN} B: recorder exited 3, {len(steps)} states readable ({line})")
+    assert run.plant.misses == 0  # the loop did not notice
+
+
+def test_recorder_low_free_space_rejected_at_start(tmp_path, monkeypatch):
+    """Less than two chunks free on the output's file system: refused before anything is written."""
+    real = os.statvfs
+
+    def tiny(path):
+        st = real(path)
+        return os.statvfs_result((st.f_bsize, st.f_frsize, st.f_blocks, 10, 10, st.f_files, st.f_ffree,
+                                  st.f_favail, st.f_flag, st.f_namemax))
+
+    monkeypatch.setattr(recorder_module.os, "statvfs", tiny)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(RecorderConfigError, match=r"output_dir .* rejected: only \d+ bytes free"):
+            FlexJointRecorder(context=context, parameter_overrides=[
+                Parameter("output_dir", value=str(tmp_path / "bag")),
+                Parameter("topics", value=["/x:std_msgs/msg/String"]),
+            ])
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert not (tmp_path / "bag").exists()

@@ -1,0 +1,133 @@
+"""Controller crash and restart: the trajectory node and the controller run as the installed executables
+(separate processes), the plant (lockstep) in this process so that the torque it holds over every sample is
+known exactly. SIGKILL the controller mid-run, start a new one. While none answers, the plant's timeout holds
+the last torque (one miss per timeout_s); the new controller gets the latched trajectory, answers states only
+once the plant has matched its torque publisher, and starts bumplessly from the first of them (z from the
+measured motion: `bumpless.task_acceleration`; Gamma from the measured force).
+
+Bound on the torque step at the restart, |T_restart - T_held| <= 200 N m. In the core emulation of
+outages of 1-6 samples anywhere in 0.1-0.2 s (mid-motion) the step is 40-88 N m (median ~45), the one-sample
+correction of the rotor over-speed the held torque caused (eq 17 is deadbeat in the rotor rate), not the
+start itself (a start with z = 0 gives 96-168 N m). Measured here: 57-58 N m when the plant takes the new
+controller's answers from its first step; ~160 N m when the plant's reader matched the new writer a few
+samples late, so that the new controller's first answers (up to 7) came after the plant's timeout and were
+not applied, which the controller cannot see. An undisturbed run changes its torque by 1.9 N m per sample
+(median; max 3.3 N m after 60 ms).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+from flexjoint_core.assembly import build_controller, build_trajectory
+from flexjoint_core.simulation import load_params, scenario_path
+from flexjoint_plant.plant_node import PlantNode
+
+DURATION_S = 0.4
+KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)
+TIMEOUT_S = 0.3  # the plant's lockstep timeout: one miss per 0.3 s while no controller answers
+JUMP_BOUND_NM = 200.0
+OWN_DOMAIN = 214 + 16 * (os.getpid() % 2)  # conftest.own_domain("restart"): a killed node stays in the graph
+
+
+def _start(helpers, exe, log_path, *params):
+    cmd = [helpers.executable("flexjoint_controller", exe), "--ros-args", "--params-file",
+           str(scenario_path("ideal")), *params]
+    log = open(log_path, "w")  # noqa: SIM115 - closed with the process
+    env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(OWN_DOMAIN))
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, env=env)
+    proc.log_file = log
+    return proc
+
+
+def _wait_for_line(executor, helpers, path, pattern, proc, timeout_s=20.0):
+    def seen():
+        assert proc.poll() is None, f"{path.name}: exited {proc.returncode}:\n{path.read_text()}"
+        return re.search(pattern, path.read_text()) is not None
+
+    assert helpers.spin_until(executor, seen, timeout_s), f"{path.name}: no {pattern!r}:\n{path.read_text()}"
+
+
+@pytest.mark.multiprocess
+def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
+    assert OWN_DOMAIN == helpers.own_domain("restart")
+    procs = []
+    applied: dict[int, np.ndarray] = {}  # the torque the plant held over [t_k, t_k+1]
+    measured: dict[int, tuple] = {}  # theta, theta_dot, lambda at t_k
+    answered: set[int] = set()  # samples whose answer the plant accepted
+    try:
+        procs.append(_start(helpers, "trajectory_node", tmp_path / "trajectory.log",
+                            "-p", f"flexjoint_trajectory:duration_s:={DURATION_S}"))
+        first = _start(helpers, "controller_node", tmp_path / "controller1.log")
+        procs.append(first)
+        _wait_for_line(ros.executor, helpers, tmp_path / "controller1.log", "controller ready", first)
+        overrides = [Parameter("duration_s", value=DURATION_S), Parameter("timeout_s", value=TIMEOUT_S),
+                     Parameter("wait_for_subscribers", value=1)]
+        plant = ros.add(PlantNode(cli_args=helpers.params_file_args(), context=ros.context,
+                                  parameter_overrides=overrides))
+        advance = plant._advance
+        misses = [0]
+
+        def record_advance(torque):  # a miss increments plant.misses before it advances
+            k, state = plant.k, plant._state
+            applied[k] = np.array(torque)
+            measured[k] = (state.theta.copy(), state.theta_dot.copy(), float(plant._lam[0]))
+            if plant.misses == misses[0]:
+                answered.add(k)
+            misses[0] = plant.misses
+            advance(torque)
+
+        plant._advance = record_advance
+        assert helpers.spin_until(ros.executor, lambda: plant.k >= KILL_AT, 30.0)
+        first.kill()  # SIGKILL: no cleanup at all
+        first.wait()
+        killed_at = plant.k
+        second = _start(helpers, "controller_node", tmp_path / "controller2.log")
+        procs.append(second)
+        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=60.0)
+        assert plant.finished.done() and not plant.failure
+    finally:
+        for proc in reversed(procs):
+            helpers.stop_process(proc)
+            proc.log_file.close()
+    n = plant.steps
+    assert sorted(applied) == list(range(n))
+    unanswered = [k for k in range(n) if k not in answered]
+    last_old = max(k for k in answered if k <= killed_at)
+    first_new = min(k for k in answered if k > killed_at)
+    assert unanswered == list(range(last_old + 1, first_new)), unanswered  # one outage, held torque
+    assert plant.misses == len(unanswered)
+    for k in unanswered:  # while no controller answered, the plant held the last torque
+        np.testing.assert_array_equal(applied[k], applied[last_old])
+    text2 = (tmp_path / "controller2.log").read_text()
+    started = int(re.search(r"\(re\)started bumplessly at step (\d+) \(start\)", text2).group(1))
+    # the new controller answers nothing before its trajectory (the robot moves) and before the plant
+    # matched it; its first answers may still come too late for the plant (the plant's reader matches the new
+    # writer a little after the writer matched the reader): the restart the plant sees is its first accepted
+    # answer
+    assert last_old < started <= first_new, text2
+    jump = np.abs(applied[first_new] - applied[first_new - 1]).max()
+    before = np.array([applied[k] for k in range(60, last_old + 1)])
+    typical = np.abs(np.diff(before, axis=0)).max(axis=1)
+
+    params = load_params("ideal")
+    ctl = build_controller(params["flexjoint_controller"], build_trajectory(params["flexjoint_trajectory"]))
+    traj = build_trajectory(params["flexjoint_trajectory"])
+    tail = range(first_new + 20, n)
+    ey = max(np.abs(ctl.motion_coordinates(measured[k][0], measured[k][1], k * 1e-3)[0]
+                    - traj.motion_derivatives(k * 1e-3)[0]).max() for k in tail)
+    elam = max(abs(measured[k][2] - traj.force_derivatives(k * 1e-3)[0, 0]) for k in tail)
+    print(f"\ncontroller killed at sample {killed_at}: last answer {last_old}, the new controller's first "
+          f"accepted {first_new} (it started at {started}; {len(unanswered)} samples held at {TIMEOUT_S} s "
+          f"each); torque step at the restart "
+          f"{jump:.3g} N m (bound {JUMP_BOUND_NM:g}); before the kill, sample-to-sample: median "
+          f"{np.median(typical):.3g}, max {typical.max():.3g} N m; from 20 samples after the restart on: "
+          f"|y - y_d| <= {ey * 1e3:.3f} mm, |lambda - lambda_d| <= {elam:.3f} N")
+    assert jump <= JUMP_BOUND_NM
+    assert ey < 0.01 and elam < 5.0
