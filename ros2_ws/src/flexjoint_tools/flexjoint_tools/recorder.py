@@ -36,10 +36,10 @@ takes some tens of ms after that: a publisher that must not lose its first messa
 
 Stopping: SIGINT and SIGTERM both close the bag (metadata record, MCAP summary, metadata.yaml), log the
 per-topic counts and exit 0 (the main loop wakes up every 0.1 s, so that a signal is seen even when rclpy's
-wake-up of an idle wait set is lost, as seen once in three runs under load). Messages still queued in the subscriptions when the signal arrives may be
-left out (the signal shuts the ROS context down). After SIGKILL the bag has no summary and no
-metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the messages of every complete chunk (all but at
-most the last ``chunk_size_bytes`` of message records).
+wake-up of an idle wait set is lost, as seen once in three runs under load). Messages still queued in the
+subscriptions when the signal arrives may be left out (the signal shuts the ROS context down). After SIGKILL
+the bag has no summary and no metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the messages of every
+complete chunk (all but at most the last ``chunk_size_bytes`` of message records).
 
 Configuration errors (unwritable or non-empty ``output_dir``, a file system with less than two chunks
 free, bad ``topics``) make it exit with status 2 at start, after one line on stderr naming the parameter
