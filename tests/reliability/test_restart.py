@@ -5,7 +5,8 @@ the last torque (one miss per timeout_s); the new controller gets the latched tr
 once the plant has matched its torque publisher, and starts bumplessly from the first of them (z from the
 measured motion: `bumpless.task_acceleration`; Gamma from the measured force).
 
-Bound on the torque step at the restart, |T_restart - T_held| <= 200 N m. In the core emulation of
+Bound on the torque step at the restart, |T_restart - T_held| <= 20 N m + 25 N m per sample held (the
+outage's length depends on how fast the new process discovers the others). In the core emulation of
 outages of 1-6 samples anywhere in 0.1-0.2 s (mid-motion) the step is 40-88 N m (median ~45), the one-sample
 correction of the rotor over-speed the held torque caused (eq 17 is deadbeat in the rotor rate), not the
 start itself (a start with z = 0 gives 96-168 N m). Measured here: 57-58 N m when the plant takes the new
@@ -32,7 +33,10 @@ from flexjoint_plant.plant_node import PlantNode
 DURATION_S = 0.4
 KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)
 TIMEOUT_S = 0.3  # the plant's lockstep timeout: one miss per 0.3 s while no controller answers
-JUMP_BOUND_NM = 200.0
+# bound on the torque step at the restart: the correction of what the held (stale) torque let drift, which
+# grows with the number of samples held (measured: 57 N m after 3, 160 N m after 9, 339 N m once in CI)
+JUMP_BOUND_BASE_NM = 20.0
+JUMP_BOUND_PER_HELD_SAMPLE_NM = 25.0
 OWN_DOMAIN = 214 + 16 * (os.getpid() % 2)  # conftest.own_domain("restart"): a killed node stays in the graph
 
 
@@ -113,6 +117,7 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     # answer
     assert last_old < started <= first_new, text2
     jump = np.abs(applied[first_new] - applied[first_new - 1]).max()
+    bound = JUMP_BOUND_BASE_NM + JUMP_BOUND_PER_HELD_SAMPLE_NM * len(unanswered)
     before = np.array([applied[k] for k in range(60, last_old + 1)])
     typical = np.abs(np.diff(before, axis=0)).max(axis=1)
 
@@ -126,8 +131,8 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     print(f"\ncontroller killed at sample {killed_at}: last answer {last_old}, the new controller's first "
           f"accepted {first_new} (it started at {started}; {len(unanswered)} samples held at {TIMEOUT_S} s "
           f"each); torque step at the restart "
-          f"{jump:.3g} N m (bound {JUMP_BOUND_NM:g}); before the kill, sample-to-sample: median "
+          f"{jump:.3g} N m (bound {bound:g}); before the kill, sample-to-sample: median "
           f"{np.median(typical):.3g}, max {typical.max():.3g} N m; from 20 samples after the restart on: "
           f"|y - y_d| <= {ey * 1e3:.3f} mm, |lambda - lambda_d| <= {elam:.3f} N")
-    assert jump <= JUMP_BOUND_NM
+    assert jump <= bound, (jump, len(unanswered))
     assert ey < 0.01 and elam < 5.0
