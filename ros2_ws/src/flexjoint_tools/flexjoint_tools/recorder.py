@@ -392,6 +392,8 @@ class FlexJointRecorder(Node):
         try:
             with handle:
                 for _ in range(DRAIN_LIMIT):
+                    if not self.context.ok():  # a stop signal shut the context down: take nothing more
+                        return
                     try:
                         taken = handle.take_message(subscription.msg_type, True)
                     except (AttributeError, TypeError) as err:
