@@ -78,7 +78,6 @@ class CommandGenerator:
         if len(profiles) != self.c:
             raise ValueError(f"profiles: need one per channel ({self.c}), got {len(profiles)}")
         self.h = float(h_s)
-        self.gains = gains
         self.profiles = tuple(profiles)
         self._ff = int(feedforward_order)
         self._bounds = [np.array(sorted(p.boundaries), dtype=float) for p in self.profiles]

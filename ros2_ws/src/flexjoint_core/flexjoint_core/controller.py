@@ -168,7 +168,6 @@ class ImplicitInverseDynamicsController:
             self._W = np.ascontiguousarray(np.vstack([constraint.affine(0.0)[0], task.affine(0.0)[0]]))
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
-        self._zeros_m = np.zeros(m)
         self._K = model.K
         self._D = model.D
         self._Kh_D = model.K * h + model.D
