@@ -6,7 +6,9 @@
 #   SCENARIOS                 scenario names, config/<name>.yaml (default: the five of the paper)
 #   FLEXJOINT_RESULTS_DIR     output root (default: <repo>/results); results/<scenario>/ is recreated
 #   FLEXJOINT_DURATION_S      simulated time [s] (default: the scenario file's duration_s)
-#   FLEXJOINT_DOMAIN_BASE     scenario i runs on ROS_DOMAIN_ID = base + i (default 40)
+#   FLEXJOINT_DOMAIN_BASE     scenario i runs on ROS_DOMAIN_ID = base + i; unset (the default): each scenario
+#                             leases a free id in 1..101 with flock on /tmp/flexjoint-ros-domains/<id>.lock (the
+#                             lock flexjoint_tools.ros_domain takes), so demos and test runs at once never share one
 #   FLEXJOINT_START_DELAY_S   the plant's start_delay_s (default 0.5), so that it has discovered every node
 #                             (the recorder too) before sample 0. With discovery on localhost, Fast DDS
 #                             connects a new participant to an older one only at the older one's next
@@ -33,7 +35,7 @@ set -u
 scenarios=(${SCENARIOS:-ideal model_error model_error_integral model_error_consistent model_error_integral_consistent})
 results_dir="$(mkdir -p "${FLEXJOINT_RESULTS_DIR:-$root/results}" && cd "${FLEXJOINT_RESULTS_DIR:-$root/results}" && pwd)"
 duration="${FLEXJOINT_DURATION_S:-}"
-domain_base="${FLEXJOINT_DOMAIN_BASE:-40}"
+domain_base="${FLEXJOINT_DOMAIN_BASE:-}"
 start_delay="${FLEXJOINT_START_DELAY_S:-0.5}"
 drain="${FLEXJOINT_DRAIN_S:-1.0}"
 grace="${FLEXJOINT_GRACE_S:-5}"
@@ -84,6 +86,36 @@ start_node() {
 }
 
 alive() { kill -0 "$1" 2>/dev/null; }
+
+# lease_domain: set ROS_DOMAIN_ID to a free id, held by an flock on an fd of this shell until it exits
+# (flexjoint_tools.ros_domain: the same locks, the same 1..101 range, released ids cool down for 25 s)
+lease_domain() {
+  local dir="${FLEXJOINT_DOMAIN_LOCK_DIR:-/tmp/flexjoint-ros-domains}" start id i fd pass now mtime deadline
+  mkdir -p "$dir" && chmod 1777 "$dir" 2>/dev/null || true
+  start=$(( $$ % 101 ))
+  deadline=$(( $(date +%s) + 60 ))
+  while :; do
+    now=$(date +%s)
+    for pass in cooled any; do
+      for i in $(seq 0 100); do
+        id=$(( (start + i) % 101 + 1 ))
+        if [ "$pass" = cooled ] && [ -f "$dir/$id.lock" ]; then
+          mtime=$(stat -c %Y "$dir/$id.lock" 2>/dev/null || echo 0)
+          [ $(( now - mtime )) -ge 25 ] || continue
+        fi
+        exec {fd}<>"$dir/$id.lock" || continue
+        if flock -n "$fd"; then
+          echo $$ >"$dir/$id.lock"
+          export ROS_DOMAIN_ID=$id
+          return 0
+        fi
+        exec {fd}>&-
+      done
+    done
+    [ "$(date +%s)" -lt "$deadline" ] || { echo "[demo] no free ROS domain id in 1..101 (locks in $dir)" >&2; return 1; }
+    sleep 0.5
+  done
+}
 
 # signal_node PID SIGNAL: the process group if it leads one, else the process
 signal_node() {
@@ -168,7 +200,7 @@ for scenario in "${scenarios[@]}"; do
   out="$results_dir/$scenario"
   rm -rf "$out"
   mkdir -p "$out/logs"
-  export ROS_DOMAIN_ID=$((domain_base + index))
+  if [ -n "$domain_base" ]; then export ROS_DOMAIN_ID=$((domain_base + index)); else lease_domain; fi
   index=$((index + 1))
   log "scenario $scenario: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, output $out"
   ros_args=(--ros-args --params-file "$params")

@@ -1,15 +1,20 @@
-"""Test-session isolation: every pytest run talks DDS on its own domain, on localhost only.
+"""Test-session isolation: every pytest run talks DDS on its own ROS_DOMAIN_ID, on localhost only.
 
-Set before any test imports rclpy, so that two test runs (or a test run and a demo) on one machine do not
-see each other's topics.
+The id is leased with a lock file (flexjoint_tools.ros_domain) before any test imports rclpy and held for
+the whole
+session, so two test runs, or a test run and a demo, on one machine never share a domain.
+FLEXJOINT_TEST_DOMAIN_ID forces an id (no lease).
 """
 
 import os
 
+from flexjoint_tools.ros_domain import lease_domains
+
 if "FLEXJOINT_TEST_DOMAIN_ID" in os.environ:
     os.environ["ROS_DOMAIN_ID"] = os.environ["FLEXJOINT_TEST_DOMAIN_ID"]
+    SESSION_DOMAIN_LEASE = None
 else:
-    # 101..199, different for concurrent runs with high probability; 0 (the default domain) is never used
-    os.environ["ROS_DOMAIN_ID"] = str(101 + os.getpid() % 99)
+    SESSION_DOMAIN_LEASE = lease_domains(1)  # held until the session's process exits
+    os.environ["ROS_DOMAIN_ID"] = str(SESSION_DOMAIN_LEASE.id)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

@@ -163,21 +163,10 @@ class CoreLoop:
         return [s.level for s in self.diagnostics]
 
 
-# Tests that SIGKILL a node process use a domain of their own: a killed participant stays in the other
-# participants' graph until its lease expires (20 s by default), and its endpoints would hold up the start
-# of later runs on the session's domain (the plant waits for every endpoint the graph shows to be matched).
-# The session domains are 101..199 (tests/conftest.py), the isolation test's 200..213 and 216..229.
-_OWN_DOMAIN_BASE = {"restart": 214, "recorder_faults": 215}
-
-
-def own_domain(name: str) -> int:
-    """A domain for one test module, outside the session's and the isolation test's domains (<= 232)."""
-    return _OWN_DOMAIN_BASE[name] + 16 * (os.getpid() % 2)
-
-
 @pytest.fixture
 def ros(request):
-    """A fresh rclpy context and executor on the session's domain (or the module's OWN_DOMAIN); nodes passed
+    """A fresh rclpy context and executor on the session's domain (or the module's leased OWN_DOMAIN); nodes
+    passed
     to `add` are destroyed at the end."""
     context = rclpy.Context()
     domain = getattr(request.module, "OWN_DOMAIN", None)
@@ -216,7 +205,6 @@ def helpers():
         diag_values=diag_values,
         executable=executable,
         stop_process=stop_process,
-        own_domain=own_domain,
         ROOT=ROOT,
     )
 

@@ -24,21 +24,17 @@ SCENARIOS = ("ideal", "model_error")
 
 def test_session_runs_on_its_own_domain_localhost_only_no_crosstalk_fault():
     """tests/conftest.py: never the default domain 0, never beyond localhost."""
-    assert os.environ["ROS_DOMAIN_ID"] != "0" and 0 < int(os.environ["ROS_DOMAIN_ID"]) <= 232
+    assert os.environ["ROS_DOMAIN_ID"] != "0" and 0 < int(os.environ["ROS_DOMAIN_ID"]) <= 101
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
 
 
 @pytest.mark.multiprocess
 def test_fault_isolation_two_demos_at_once_no_crosstalk(helpers, tmp_path):
     session = int(os.environ["ROS_DOMAIN_ID"])
-    base = 200 + os.getpid() % 14  # 200..213 and 216..229: outside the sessions' 101..199 (conftest)
-    domains = {"ideal": base, "model_error": base + 16}
-    assert session not in domains.values()
     procs = {}
     for scenario in SCENARIOS:
         env = dict(os.environ)
         env.update(SCENARIOS=scenario, FLEXJOINT_DURATION_S=str(DURATION_S), FLEXJOINT_REPORT="0",
-                   FLEXJOINT_DOMAIN_BASE=str(domains[scenario]),
                    FLEXJOINT_RESULTS_DIR=str(tmp_path / scenario))
         procs[scenario] = subprocess.Popen(["bash", str(helpers.ROOT / "scripts" / "run_demo.sh")], env=env,
                                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -52,10 +48,13 @@ def test_fault_isolation_two_demos_at_once_no_crosstalk(helpers, tmp_path):
                 proc.kill()
                 proc.communicate()
     torques = {}
+    domains = {}
     for scenario, proc in procs.items():
         out = outputs[scenario]
         assert proc.returncode == 0, out
-        assert f"scenario {scenario}: ROS_DOMAIN_ID={domains[scenario]}" in out
+        leased = re.search(rf"scenario {scenario}: ROS_DOMAIN_ID=(\d+)", out)
+        assert leased, out
+        domains[scenario] = int(leased.group(1))
         done = re.search(r"done: (\d+) samples, (\d+) misses, (\d+) ignored commands", out)
         assert done and done.groups() == (str(SAMPLES), "0", "0"), out
         bag = read_bag(tmp_path / scenario / scenario / "bag")
@@ -70,6 +69,8 @@ def test_fault_isolation_two_demos_at_once_no_crosstalk(helpers, tmp_path):
         np.testing.assert_array_equal(np.array([m.theta for m in states]), ref.theta, err_msg=scenario)
         names = {s.name for _, d in bag["/diagnostics"] for s in d.status}
         assert names <= {"flexjoint_controller", "flexjoint_plant"}
+    # each demo leased its own domain (run_demo.sh, flock), neither the session's
+    assert len({session, *domains.values()}) == 3, (session, domains)
     difference = np.abs(torques["ideal"] - torques["model_error"]).max()
     print(f"\ntwo demos at once on domains {domains}: each bag equals its own simulate(); "
           f"the scenarios' torques differ by up to {difference:.3g} N m")

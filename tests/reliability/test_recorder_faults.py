@@ -35,6 +35,7 @@ from flexjoint_plant.plant_node import PlantNode
 from flexjoint_tools import recorder as recorder_module
 from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
 from flexjoint_tools.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
+from flexjoint_tools.ros_domain import lease_domains
 
 DURATION_S = 0.5
 SAMPLES = int(round(DURATION_S / 0.001)) + 1
@@ -43,8 +44,8 @@ SMALLEST_RECORD = 43  # MCAP message record of a /clock message: 31 B of record 
 FSIZE_MID_RUN = 100_000
 KILL_AT = 250
 AT_ONCE_S = 5.0  # a refused start exits within this (measured ~1 s)
-OWN_DOMAIN = 215 + 16 * (os.getpid() % 2)  # conftest.own_domain("recorder_faults"): a killed recorder stays
-#                                            in the graph for its lease (20 s)
+# a domain of its own (leased for the session): a killed recorder stays in the graph for its lease (20 s)
+OWN_DOMAIN = lease_domains(1).id
 TOPICS = [
     "/clock:rosgraph_msgs/msg/Clock",
     "/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
@@ -93,7 +94,6 @@ def _own_lines(stderr: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory, helpers):
-    assert OWN_DOMAIN == helpers.own_domain("recorder_faults")
     tmp = tmp_path_factory.mktemp("recorder_faults")
     (tmp / "a_file").write_text("")
     context = rclpy.Context()

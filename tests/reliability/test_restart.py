@@ -29,6 +29,7 @@ from rclpy.parameter import Parameter
 from flexjoint_core.assembly import build_controller, build_trajectory
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_tools.ros_domain import lease_domains
 
 DURATION_S = 0.4
 KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)
@@ -37,7 +38,8 @@ TIMEOUT_S = 0.3  # the plant's lockstep timeout: one miss per 0.3 s while no con
 # grows with the number of samples held (measured: 57 N m after 3, 160 N m after 9, 339 N m once in CI)
 JUMP_BOUND_BASE_NM = 20.0
 JUMP_BOUND_PER_HELD_SAMPLE_NM = 25.0
-OWN_DOMAIN = 214 + 16 * (os.getpid() % 2)  # conftest.own_domain("restart"): a killed node stays in the graph
+# a domain of its own (leased for the session): a killed node stays in the graph for its lease (20 s)
+OWN_DOMAIN = lease_domains(1).id
 
 
 def _start(helpers, exe, log_path, *params):
@@ -60,7 +62,6 @@ def _wait_for_line(executor, helpers, path, pattern, proc, timeout_s=20.0):
 
 @pytest.mark.multiprocess
 def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
-    assert OWN_DOMAIN == helpers.own_domain("restart")
     procs = []
     applied: dict[int, np.ndarray] = {}  # the torque the plant held over [t_k, t_k+1]
     measured: dict[int, tuple] = {}  # theta, theta_dot, lambda at t_k

@@ -28,8 +28,9 @@ from rosgraph_msgs.msg import Clock
 from flexjoint_msgs.msg import FlexJointState, HybridTrajectory, TrajectoryChannel, TrajectorySegment
 from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
 from flexjoint_tools.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
+from flexjoint_tools.ros_domain import lease_domains
 
-DOMAIN_ID = 100 + (os.getpid() * 7 + 3) % 100  # this module's own domain, 100..199
+DOMAIN_ID = lease_domains(1).id  # this module's own domain, leased for the session
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 ROOT = Path(__file__).resolve().parents[2]
