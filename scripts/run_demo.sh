@@ -58,6 +58,11 @@ topics=(
   /flexjoint/reference:flexjoint_msgs/msg/HybridReference
   /diagnostics:diagnostic_msgs/msg/DiagnosticArray
 )
+# published by the controller and the trajectory node (the recorder must have matched them before sample 0)
+controller_topics=(/flexjoint/torque /flexjoint/controller_state /flexjoint/reference /flexjoint/trajectory)
+# one message per sample of the plant in a complete bag (besides: /flexjoint/trajectory once, /diagnostics)
+per_sample_topics=(/clock /flexjoint/state /joint_states /flexjoint/contact_wrench /flexjoint/torque
+  /flexjoint/controller_state /flexjoint/reference)
 topics_param="[$(printf '"%s",' "${topics[@]}")"
 topics_param="${topics_param%,}]"
 
@@ -86,6 +91,16 @@ start_node() {
 }
 
 alive() { kill -0 "$1" 2>/dev/null; }
+
+# recorder_matched FILE TOPIC...: every TOPIC has a matched publisher in the recorder's FILE ("<topic> <n>")
+recorder_matched() {
+  local file=$1 topic
+  shift
+  [ -f "$file" ] || return 1
+  for topic in "$@"; do
+    awk -v t="$topic" '$1 == t && $2 > 0 { found = 1 } END { exit !found }' "$file" || return 1
+  done
+}
 
 # lease_domain: set ROS_DOMAIN_ID to a free id, held by an flock on an fd of this shell until it exits
 # (flexjoint_tools.ros_domain: the same locks, the same 1..101 range, released ids cool down for 25 s)
@@ -208,15 +223,21 @@ for scenario in "${scenarios[@]}"; do
   [ -n "$duration" ] && duration_args=(-p "flexjoint_plant:duration_s:=$duration" -p "flexjoint_trajectory:duration_s:=$duration")
 
   start_node recorder flexjoint_tools recorder "$out/logs/recorder.log" "${ros_args[@]}" \
-    -p "output_dir:=$out/bag" -p "topics:=$topics_param" -p 'transient_local_topics:=["/flexjoint/trajectory"]'
+    -p "output_dir:=$out/bag" -p "topics:=$topics_param" -p 'transient_local_topics:=["/flexjoint/trajectory"]' \
+    -p "params_file:=$params" -p "scenario:=$scenario"
   wait_for "[ -f '$out/bag.ready' ]" "recorder ready ($out/bag.ready)" recorder
   start_node trajectory flexjoint_controller trajectory_node "$out/logs/trajectory.log" "${ros_args[@]}" \
     "${duration_args[@]}"
   start_node controller flexjoint_controller controller_node "$out/logs/controller.log" "${ros_args[@]}"
   wait_for "grep -q 'controller ready' '$out/logs/controller.log'" "controller received the trajectory" \
     controller trajectory recorder
+  # the recorder's subscriptions must have matched the controller's and the trajectory node's publishers
+  # before sample 0 (the plant itself waits until its own publishers have matched the recorder)
+  wait_for "recorder_matched '$out/bag.matched' ${controller_topics[*]}" \
+    "recorder matched ${controller_topics[*]} ($out/bag.matched)" controller trajectory recorder
   start_node plant flexjoint_plant plant_node "$out/logs/plant.log" "${ros_args[@]}" "${duration_args[@]}" \
     -p flexjoint_plant:mode:=lockstep -p flexjoint_plant:wait_for_subscribers:=1 \
+    -p flexjoint_plant:wait_for_recorder:=flexjoint_recorder \
     -p "flexjoint_plant:start_delay_s:=$start_delay"
   # stream the plant's progress until it exits; in the background, so that `wait` (unlike a foreground
   # pipeline) returns at once on Ctrl-C and the trap runs
@@ -235,6 +256,14 @@ for scenario in "${scenarios[@]}"; do
   for role in plant controller trajectory recorder; do
     [ "${status[$role]}" = 0 ] || bad+=("$role=${status[$role]}")
   done
+  # every recorded topic complete: one message per sample the plant published (loud failure otherwise)
+  samples=$(sed -n 's/.*done: \([0-9]*\) samples.*/\1/p' "$out/logs/plant.log" | tail -n 1)
+  if [ -z "$samples" ]; then
+    bad+=("plant: no 'done:' line")
+  elif ! python -m flexjoint_tools.bag_check "$out/bag" --samples "$samples" \
+      --per-sample "${per_sample_topics[@]}" --once /flexjoint/trajectory; then
+    bad+=("bag incomplete")
+  fi
   if [ ${#bad[@]} -gt 0 ]; then
     log "scenario $scenario FAILED: exit status ${bad[*]} (logs in $out/logs)"
     failed+=("$scenario")

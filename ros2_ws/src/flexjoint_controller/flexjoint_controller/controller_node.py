@@ -52,6 +52,7 @@ from rclpy.node import Node
 
 from flexjoint_controller import bumpless, conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_controller.publishing import BackPressurePublisher
 from flexjoint_core import assembly, parameters
 from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.trajectory import HybridTrajectory, Profile, Segment, SegmentKind, trajectory_to_dict
@@ -172,9 +173,9 @@ class ControllerNode(Node):
         self._torque_msg = TorqueCommand()
         self._cs_msg = ControllerState()
         qos = topics.LOOP_QOS
-        self._torque_pub = self.create_publisher(TorqueCommand, topics.TORQUE, qos)
-        self._cs_pub = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
+        self._torque_pub = BackPressurePublisher(self, TorqueCommand, topics.TORQUE)
+        self._cs_pub = BackPressurePublisher(self, ControllerState, topics.CONTROLLER_STATE)
+        self._diag_pub = BackPressurePublisher(self, DiagnosticArray, topics.DIAGNOSTICS)
         self.create_subscription(
             HybridTrajectoryMsg, topics.TRAJECTORY, self._on_trajectory, topics.TRAJECTORY_QOS
         )

@@ -54,6 +54,20 @@ PLANT_NODE = (
         hi=1.0,
     ),
     ParamSpec("fault.seed", 0, "test/demo aid: seed of the fault injection's generator", lo=0, hi=2**31 - 1),
+    ParamSpec(
+        "wait_for_recorder",
+        "",
+        "name of a recorder node (e.g. flexjoint_recorder) that must subscribe to, and have matched, "
+        "every topic the plant publishes before sample 0, so that its bag starts at sample 0; empty: none",
+    ),
+    ParamSpec(
+        "start_timeout_s",
+        60.0,
+        "give up (FAILED, exit status 1) if the start conditions do not hold within this time [s]",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
 

@@ -1,9 +1,12 @@
 """Topic names and QoS of the flexjoint nodes, in one place.
 
-The state/torque loop (and every per-sample topic the plant publishes) is RELIABLE with KEEP_LAST depth 100:
-in lockstep no sample may be lost (a lost state or torque costs a `timeout_s` miss), and depth 100 lets a
-slow subscriber such as the recorder lag up to 100 samples (0.1 s at h = 1 ms) without losing any.
-VOLATILE: a late joiner does not get old samples (the plant waits for its subscribers before sample 0).
+Every per-sample topic and /diagnostics is PUBLISHED with RECORDED_QOS: RELIABLE, KEEP_ALL, VOLATILE. DDS
+keeps each message until every reliable reader acknowledged it, so none is lost to a slow reader: a
+KEEP_LAST reader acknowledges on receipt, and the KEEP_ALL recorder holds the publishers up when it falls
+behind (back-pressure, publishing.BackPressurePublisher). The nodes SUBSCRIBE to the loop with LOOP_QOS:
+RELIABLE, KEEP_LAST depth 100 (in lockstep no sample may be lost: a lost state or torque costs a `timeout_s`
+miss; they take each message at once). VOLATILE: a late joiner does not get old samples (the plant waits for
+its subscribers before sample 0).
 
 The desired trajectory is published once: RELIABLE, TRANSIENT_LOCAL, depth 1, so a controller started
 later (or restarted) still receives it.
@@ -25,14 +28,21 @@ DIAGNOSTICS = "/diagnostics"
 
 LOOP_DEPTH = 100
 
+RECORDED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Publishers of every recorded per-sample topic and /diagnostics (publishing.BackPressurePublisher)."""
+
 LOOP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=LOOP_DEPTH,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""Per-sample topics: /clock, /flexjoint/state, /joint_states, /flexjoint/contact_wrench, /flexjoint/torque,
-/flexjoint/controller_state, /flexjoint/reference."""
+"""Subscriptions to the per-sample topics: /clock, /flexjoint/state, /joint_states, /flexjoint/contact_wrench,
+/flexjoint/torque, /flexjoint/controller_state, /flexjoint/reference."""
 
 TRAJECTORY_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -48,4 +58,4 @@ DIAGNOSTICS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""/diagnostics, as diagnostic_updater publishes it."""
+"""Subscriptions to /diagnostics, as diagnostic_updater publishes it (ours publish with RECORDED_QOS)."""

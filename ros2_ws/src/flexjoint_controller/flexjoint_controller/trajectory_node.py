@@ -23,6 +23,7 @@ from rclpy.node import Node
 
 from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_controller.publishing import BackPressurePublisher
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
@@ -70,7 +71,7 @@ class TrajectoryNode(Node):
         self._ld = np.zeros((FORCE_ORDER + 1, self.trajectory.force_dim))
         self._ref_msg = HybridReference()
         self._traj_pub = self.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
-        self._ref_pub = self.create_publisher(HybridReference, topics.REFERENCE, topics.LOOP_QOS)
+        self._ref_pub = BackPressurePublisher(self, HybridReference, topics.REFERENCE)
         self.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
         self._traj_pub.publish(self.trajectory_msg)
         self.get_logger().info(

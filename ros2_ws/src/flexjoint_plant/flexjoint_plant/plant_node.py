@@ -63,6 +63,7 @@ from sensor_msgs.msg import JointState
 
 from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_controller.publishing import BackPressurePublisher, BackPressureTimeout
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.exceptions import ConfigError
@@ -112,6 +113,8 @@ class PlantNode(Node):
         self._timeout_s = p["timeout_s"]
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
+        self._wait_for_recorder = p["wait_for_recorder"]
+        self._start_timeout_s = p["start_timeout_s"]
         self._watchdog_s = p["watchdog_timeout_s"]
         self._drop_p = p["fault.drop_state_probability"]
         self._drop_rng = np.random.default_rng(p["fault.seed"]) if self._drop_p > 0.0 else None
@@ -131,13 +134,15 @@ class PlantNode(Node):
                                                       names=self._robot.joint_names)
         self._state_msg = FlexJointState()
 
-        qos = topics.LOOP_QOS
-        self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, qos)
-        self._wrench_pub = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, qos)
-        self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, qos)
-        self._state_pub = self.create_publisher(FlexJointState, topics.STATE, qos)
-        self._torque_sub = self.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
+        recorded = BackPressurePublisher  # KEEP_ALL: a slow recorder slows the loop, never loses a message
+        self._clock_pub = recorded(self, ClockMsg, topics.CLOCK)
+        self._wrench_pub = recorded(self, WrenchStamped, topics.CONTACT_WRENCH)
+        self._joint_pub = recorded(self, JointState, topics.JOINT_STATES)
+        self._state_pub = recorded(self, FlexJointState, topics.STATE)
+        self._torque_sub = self.create_subscription(
+            TorqueCommand, topics.TORQUE, self._on_torque, topics.LOOP_QOS
+        )
+        self._diag_pub = recorded(self, DiagnosticArray, topics.DIAGNOSTICS)
         self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
 
         # run bookkeeping
@@ -155,6 +160,7 @@ class PlantNode(Node):
         self.wall_time_s = math.nan
         self.failure = ""  # why the run stopped early (the simulation diverged), "" if it did not
         self._running = False
+        self.started = False  # sample 0 was published
         self._answered_step = -1  # step of the latest accepted torque
         self._progress_every = max(1, math.ceil((self.steps - 1) / PROGRESS_PARTS))
         self.finished = Future()
@@ -175,16 +181,20 @@ class PlantNode(Node):
             f"h {self._h:g} s, {self.steps} samples ({p['duration_s']:g} s), "
             f"theta_0 {np.degrees(self._state.theta).round(3).tolist()} deg; "
             f"waiting for {self._wait_for} torque publisher(s)"
+            + (f" and the recorder {self._wait_for_recorder}" if self._wait_for_recorder else "")
             + (f"; FAULT INJECTION: dropping {self._drop_p:g} of the states" if self._drop_rng else "")
         )
 
     # ------------------------------------------------------------------------------------ start
     def _maybe_start(self) -> None:
-        if time.monotonic() - self._configured_at < self._start_delay_s:
+        waited_s = time.monotonic() - self._configured_at
+        if waited_s < self._start_delay_s:
             return
-        if self._torque_sub.get_publisher_count() < self._wait_for:
-            return
-        if self._state_pub.get_subscription_count() < self._wait_for:
+        missing = self._missing_start_conditions()
+        if missing:
+            if waited_s >= self._start_timeout_s:
+                limit = self._start_timeout_s
+                self._fail_start(f"not started within start_timeout_s = {limit:g} s: {missing}")
             return
         # then let discovery settle: every endpoint the graph shows on our topics should be matched
         # (a late-joining participant's endpoints appear in the graph some ms before they match)
@@ -197,15 +207,45 @@ class PlantNode(Node):
             self.get_logger().warning(f"starting with unmatched endpoints (incompatible QoS?): {unmatched}")
         self._start_timer.cancel()
         self._running = True
+        self.started = True
         self._wall0 = time.perf_counter()
         self._last_answer_s = time.monotonic()
         self._publish_sample()
+        if not self._running:  # publishing sample 0 failed
+            return
         self._diagnose(DiagnosticStatus.OK, "running")
         self._watchdog_timer.reset()
         if self._lockstep:
             self._timeout_timer.reset()
         else:
             self._tick_timer.reset()
+
+    def _missing_start_conditions(self) -> str:
+        """What sample 0 still waits for ("" when nothing): the torque publishers and state subscribers of
+        `wait_for_subscribers`, and the recorder of `wait_for_recorder` subscribed to, and matched on, every
+        topic the plant publishes (so that its bag starts at sample 0)."""
+        if self._torque_sub.get_publisher_count() < self._wait_for:
+            return f"{self._torque_sub.get_publisher_count()} of {self._wait_for} torque publishers matched"
+        if self._state_pub.get_subscription_count() < self._wait_for:
+            return f"{self._state_pub.get_subscription_count()} of {self._wait_for} state subscribers matched"
+        recorder = self._wait_for_recorder
+        if recorder:
+            for pub in (*self._sample_pubs, self._diag_pub):
+                topic = pub.topic_name
+                nodes = [info.node_name for info in self.get_subscriptions_info_by_topic(topic)]
+                if recorder not in nodes:
+                    return f"no subscription of {recorder} on {topic} in the graph"
+                if pub.get_subscription_count() < len(nodes):
+                    return f"{topic}: {pub.get_subscription_count()} of {len(nodes)} subscriptions matched"
+        return ""
+
+    def _fail_start(self, reason: str) -> None:
+        """Give up before sample 0: log, publish ERROR and finish the run as FAILED (exit status 1)."""
+        self._start_timer.cancel()
+        self.failure = reason
+        self.get_logger().error(reason)
+        self._wall0 = time.perf_counter()
+        self._finish()
 
     def _unmatched_endpoints(self) -> list[str]:
         out = [
@@ -219,6 +259,14 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------------------------ per sample
     def _publish_sample(self) -> None:
+        try:
+            self._publish_sample_messages()
+        except BackPressureTimeout as exc:
+            self.failure = f"sample {self.k}: {exc}"
+            self.get_logger().error(self.failure)
+            self._finish()
+
+    def _publish_sample_messages(self) -> None:
         s, k, lam = self._state, self.k, self._lam
         t_ns = conversions.sample_time_ns(k, self._h)
         self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
@@ -367,7 +415,7 @@ class PlantNode(Node):
         self._tick_timer.cancel()
         self._watchdog_timer.cancel()
         self.wall_time_s = time.perf_counter() - self._wall0
-        samples = self.k + 1
+        samples = self.k + 1 if self.started else 0
         faults = ""
         if self.dropped_steps or self.holding_commands or self.watchdog_trips:
             faults = (
@@ -375,7 +423,10 @@ class PlantNode(Node):
                 f"{self.holding_commands} holding commands, {self.watchdog_trips} watchdog trips"
             )
         level = DiagnosticStatus.ERROR if self.failure else DiagnosticStatus.OK
-        self._diagnose(level, "FAILED: " + self.failure if self.failure else "done")
+        try:
+            self._diagnose(level, "FAILED: " + self.failure if self.failure else "done")
+        except BackPressureTimeout as exc:  # the recorder is stuck: the run's end is in the log only
+            self.get_logger().error(str(exc))
         for pub in (*self._sample_pubs, self._diag_pub):
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.get_logger().info(

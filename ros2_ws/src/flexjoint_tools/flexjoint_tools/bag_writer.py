@@ -168,11 +168,12 @@ def bag_metadata(
     topics: Sequence[Mapping[str, Any]],
     starting_time_ns: int,
     duration_ns: int,
+    custom_data: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
     """The metadata.yaml content (version 9) as a dict.
 
     ``topics``: dicts with ``name``, ``type``, ``offered_qos_profiles`` (list), ``type_description_hash``
-    and ``message_count``.
+    and ``message_count``. ``custom_data``: rosbag2's free string map (None: ``~``).
     """
     message_count = sum(int(t["message_count"]) for t in topics)
     return {
@@ -206,7 +207,7 @@ def bag_metadata(
                     "message_count": message_count,
                 }
             ],
-            "custom_data": None,
+            "custom_data": None if not custom_data else {str(k): str(v) for k, v in custom_data.items()},
             "ros_distro": "jazzy",
         }
     }
@@ -278,6 +279,7 @@ class Rosbag2McapWriter:
         self._start_ns: int | None = None
         self._end_ns = 0
         self._closed = False
+        self.custom_data: dict[str, str] = {}  # metadata.yaml custom_data, e.g. the run's parameters
 
         if self.bag_dir.exists() and not self.bag_dir.is_dir():
             raise BagOutputError(bag_dir, "it exists and is not a directory")
@@ -398,6 +400,7 @@ class Rosbag2McapWriter:
                 }
                 for t in self._topics.values()
             ],
+            custom_data=self.custom_data,
             starting_time_ns=start,
             duration_ns=duration,
         )

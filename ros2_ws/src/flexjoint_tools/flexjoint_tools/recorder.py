@@ -15,12 +15,13 @@ Parameters (all read-only): ``output_dir`` (the bag folder; refused if it exists
 default 786432 = rosbag2's), ``transient_local_topics`` (topics of ``topics`` subscribed with
 TRANSIENT_LOCAL durability, for latched publishers), and ``use_sim_time``.
 
-Every topic is subscribed raw (the CDR bytes are written as received) with RELIABLE, KEEP_LAST 10000,
-so that nothing is dropped while a lock-step simulation waits on the recorder; a backlog beyond 10000
-messages on one topic would drop the oldest. Each callback also takes the messages already queued on its
-subscription (up to 1000), which lifts the recording rate from about 4,000 to over 20,000 small messages/s
-on rclpy's SingleThreadedExecutor. A RELIABLE subscription does not match BEST_EFFORT publishers, nor a
-TRANSIENT_LOCAL one VOLATILE publishers (rclpy logs the incompatible QoS).
+Every topic is subscribed raw (the CDR bytes are written as received) with RELIABLE and KEEP_ALL history:
+DDS acknowledges a message to its publisher only once the subscription's queue has taken it, so a recorder
+that falls behind holds its publishers up (the project's publishers are KEEP_ALL and wait: back-pressure,
+see flexjoint_controller.publishing) instead of losing anything. Each callback also takes the messages
+already queued on its subscription (up to 1000), which lifts the recording rate from about 4,000 to over
+20,000 small messages/s on rclpy's SingleThreadedExecutor. A RELIABLE subscription does not match
+BEST_EFFORT publishers, nor a TRANSIENT_LOCAL one VOLATILE publishers (rclpy logs the incompatible QoS).
 
 ``log_time`` is the node clock when the message is taken (the sim time with ``use_sim_time``, 0 until the
 first /clock), ``publish_time`` the DDS source timestamp (the publisher's wall clock). A topic's channel is
@@ -29,17 +30,24 @@ the ROS graph then reports them; a topic without messages gets its channel at ex
 QoS if no publisher was ever seen).
 
 Readiness: once the subscriptions exist the recorder writes ``<output_dir>/../<bag name>.ready``
-(its pid on the first line, then one topic per line) and logs ``recording N topics to <dir>``. A script
-waits for that file; a stale one is removed at start, and the file is removed at exit. Discovery still
-takes some tens of ms after that: a publisher that must not lose its first messages also waits for
-``get_subscription_count() > 0``.
+(its pid on the first line, then one topic per line) and logs ``recording N topics to <dir>``. Every 0.1 s it
+also rewrites ``<output_dir>/../<bag name>.matched``: one line ``<topic> <n>`` per topic, n the publishers its
+subscription has matched. A script waits for these files (scripts/run_demo.sh starts the plant only once the
+recorder has matched the controller's and the trajectory node's topics; the plant itself waits until its own
+publishers have matched the recorder: parameter `wait_for_nodes`). Stale files are removed at start, and both
+at exit.
+
+Metadata: parameters ``params_file`` (a ROS 2 parameter file) and ``scenario`` (a name) go into
+metadata.yaml's ``custom_data`` as ``params_file`` (the path), ``parameters`` (the file's text) and
+``scenario``, so the bag alone says what produced it.
 
 Stopping: SIGINT and SIGTERM both close the bag (metadata record, MCAP summary, metadata.yaml), log the
-per-topic counts and exit 0 (the main loop wakes up every 0.1 s, so that a signal is seen even when rclpy's
-wake-up of an idle wait set is lost, as seen once in three runs under load). Messages still queued in the
-subscriptions when the signal arrives may be left out (the signal shuts the ROS context down). After SIGKILL
-the bag has no summary and no metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the messages of every
-complete chunk (all but at most the last ``chunk_size_bytes`` of message records).
+per-topic counts and exit 0. The recorder installs its own signal handlers instead of rclpy's (rclpy's shut
+the ROS context down from its signal thread while the main thread may be inside a take, which once ended in
+a SIGSEGV): a signal only sets a flag, the main loop (waking every 0.1 s) sees it, takes every message still
+queued in the subscriptions, and then closes the bag and shuts ROS down, in that order, on the main thread.
+After SIGKILL the bag has no summary and no metadata.yaml; ``bag_reader.read_bag_unfinished`` returns the
+messages of every complete chunk (all but at most the last ``chunk_size_bytes`` of message records).
 
 Configuration errors (unwritable or non-empty ``output_dir``, a file system with less than two chunks
 free, bad ``topics``) make it exit with status 2 at start, after one line on stderr naming the parameter
@@ -73,6 +81,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from flexjoint_tools.bag_writer import (
     BagOutputError,
@@ -88,25 +97,24 @@ from flexjoint_tools.msg_definitions import (
 
 __all__ = [
     "NODE_NAME",
-    "SUBSCRIPTION_DEPTH",
     "RecorderConfigError",
     "RecorderWriteError",
     "TopicSpec",
     "parse_topic_specs",
     "qos_to_rosbag2",
+    "matched_file_path",
     "ready_file_path",
     "FlexJointRecorder",
     "main",
 ]
 
 NODE_NAME = "flexjoint_recorder"
-SUBSCRIPTION_DEPTH = 10000
 DRAIN_LIMIT = 1000  # queued messages one callback takes at most, so other topics and timers still run
 DEFAULT_CHUNK_SIZE_BYTES = 768 * 1024
 MIN_FREE_CHUNKS = 2  # refuse to start with less free space than this many chunks
 WRITE_ERROR_EXIT_STATUS = 3
 STOP_POLL_S = 0.1  # the main loop wakes up this often to see a stop signal
-_GRAPH_POLL_PERIOD_S = 0.5
+_GRAPH_POLL_PERIOD_S = 0.1
 
 
 class RecorderConfigError(ValueError):
@@ -187,6 +195,26 @@ def ready_file_path(output_dir: os.PathLike | str) -> Path:
     return bag.parent / f"{bag.name}.ready"
 
 
+def matched_file_path(output_dir: os.PathLike | str) -> Path:
+    """``<output_dir>/../<bag name>.matched``: ``<topic> <matched publishers>`` per line, kept current."""
+    bag = Path(output_dir).resolve()
+    return bag.parent / f"{bag.name}.matched"
+
+
+def _custom_data(params_file: str, scenario: str) -> dict[str, str]:
+    """metadata.yaml custom_data of a run; RecorderConfigError if the parameter file cannot be read."""
+    data: dict[str, str] = {}
+    if params_file:
+        try:
+            data["parameters"] = Path(params_file).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as err:
+            raise RecorderConfigError("params_file", params_file, f"cannot read it ({err})") from None
+        data["params_file"] = str(Path(params_file).resolve())
+    if scenario:
+        data["scenario"] = scenario
+    return data
+
+
 def _parameter_schema() -> list[tuple[str, Any, ParameterDescriptor]]:
     """(name, default or type, descriptor) of every parameter; all read-only."""
     def descriptor(text: str, type_: int, **extra: Any) -> ParameterDescriptor:
@@ -208,6 +236,12 @@ def _parameter_schema() -> list[tuple[str, Any, ParameterDescriptor]]:
         ("transient_local_topics", Parameter.Type.STRING_ARRAY, descriptor(
             "Topics of 'topics' subscribed with TRANSIENT_LOCAL durability (latched publishers).",
             ParameterType.PARAMETER_STRING_ARRAY)),
+        ("params_file", "", descriptor(
+            "ROS 2 parameter file of the run: its path and text go into metadata.yaml custom_data "
+            "(params_file, parameters); empty: none.", ParameterType.PARAMETER_STRING)),
+        ("scenario", "", descriptor(
+            "Name of the run's scenario, stored as custom_data scenario; empty: none.",
+            ParameterType.PARAMETER_STRING)),
     ]
 
 
@@ -258,9 +292,10 @@ class FlexJointRecorder(Node):
 
     def __init__(self, **kwargs: Any):
         super().__init__(NODE_NAME, **kwargs)
-        output_dir, specs, chunk_size = self._read_parameters()
+        output_dir, specs, chunk_size, custom_data = self._read_parameters()
         self.output_dir = output_dir
         self._topics: dict[str, tuple[_TopicState, type]] = {}
+        self._record_callbacks: dict[str, Callable[[bytes, dict], None]] = {}
         for spec in specs:
             msg_type = _import_message(spec)
             try:
@@ -270,16 +305,18 @@ class FlexJointRecorder(Node):
             self._topics[spec.name] = (_TopicState(spec, definition), msg_type)
 
         self._ready_file = ready_file_path(output_dir)
+        self._matched_file = matched_file_path(output_dir)
+        self._matched_text = ""
         self.write_error: RecorderWriteError | None = None
         self._drain_enabled = True
         self._writer = self._open_writer(output_dir, chunk_size)
+        self._writer.custom_data = custom_data
 
         try:
-            self._remove_ready_file()  # a stale one of an earlier run must not announce this one
+            self._remove_ready_file()  # stale ones of an earlier run must not announce this one
             for state, msg_type in self._topics.values():
                 qos = QoSProfile(
-                    history=HistoryPolicy.KEEP_LAST,
-                    depth=SUBSCRIPTION_DEPTH,
+                    history=HistoryPolicy.KEEP_ALL,  # acknowledge only what the queue took: back-pressure
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=(DurabilityPolicy.TRANSIENT_LOCAL if state.spec.transient_local
                                 else DurabilityPolicy.VOLATILE),
@@ -298,7 +335,7 @@ class FlexJointRecorder(Node):
         self.get_logger().info(f"recording {len(self._topics)} topics to {output_dir}")
 
     # -- configuration ---------------------------------------------------------------------------------
-    def _read_parameters(self) -> tuple[Path, list[TopicSpec], int]:
+    def _read_parameters(self) -> tuple[Path, list[TopicSpec], int, dict[str, str]]:
         for name, value, descriptor in _parameter_schema():
             try:
                 self.declare_parameter(name, value, descriptor)
@@ -316,7 +353,8 @@ class FlexJointRecorder(Node):
             raise RecorderConfigError("output_dir", output_dir, "required (the bag folder)")
         specs = parse_topic_specs(string_array("topics"), string_array("transient_local_topics"))
         chunk_size = int(self.get_parameter("chunk_size_bytes").value)
-        return Path(output_dir).expanduser().absolute(), specs, chunk_size
+        custom = _custom_data(self.get_parameter("params_file").value, self.get_parameter("scenario").value)
+        return Path(output_dir).expanduser().absolute(), specs, chunk_size, custom
 
     def _open_writer(self, output_dir: Path, chunk_size: int) -> Rosbag2McapWriter:
         try:
@@ -335,11 +373,12 @@ class FlexJointRecorder(Node):
             raise RecorderConfigError("output_dir", str(output_dir), reason) from None
 
     def _remove_ready_file(self) -> None:
-        try:
-            self._ready_file.unlink(missing_ok=True)
-        except OSError as err:
-            raise RecorderConfigError("output_dir", str(self.output_dir),
-                                      f"cannot remove {self._ready_file} ({err.strerror or err})") from None
+        for path in (self._ready_file, self._matched_file):
+            try:
+                path.unlink(missing_ok=True)
+            except OSError as err:
+                raise RecorderConfigError("output_dir", str(self.output_dir),
+                                          f"cannot remove {path} ({err.strerror or err})") from None
 
     def _write_ready_file(self) -> None:
         tmp = self._ready_file.with_name(self._ready_file.name + ".tmp")
@@ -377,6 +416,7 @@ class FlexJointRecorder(Node):
             if self._drain_enabled:
                 self._drain(state, record)
 
+        self._record_callbacks[topic] = record
         return on_message
 
     def _drain(self, state: _TopicState, record: Callable[[bytes, dict], None]) -> None:
@@ -392,8 +432,6 @@ class FlexJointRecorder(Node):
         try:
             with handle:
                 for _ in range(DRAIN_LIMIT):
-                    if not self.context.ok():  # a stop signal shut the context down: take nothing more
-                        return
                     try:
                         taken = handle.take_message(subscription.msg_type, True)
                     except (AttributeError, TypeError) as err:
@@ -406,6 +444,19 @@ class FlexJointRecorder(Node):
         except RuntimeError:  # InvalidHandle, RCLError: the node or the context is going away
             if self.context.ok():
                 raise
+
+    def take_all_queued(self) -> int:
+        """Record every message still queued in the subscriptions (after a stop signal, before close()).
+
+        Returns how many were taken. Nothing else runs meanwhile: the caller has stopped spinning.
+        """
+        before = sum(self._writer.message_counts.values())
+        while True:
+            taken_round = sum(self._writer.message_counts.values())
+            for state, _ in self._topics.values():
+                self._drain(state, self._record_callbacks[state.spec.name])
+            if sum(self._writer.message_counts.values()) == taken_round or self._writer.closed:
+                return sum(self._writer.message_counts.values()) - before
 
     def _update_from_graph(self, state: _TopicState) -> None:
         infos = [i for i in self.get_publishers_info_by_topic(state.spec.name)
@@ -421,8 +472,22 @@ class FlexJointRecorder(Node):
         pending = [s for s, _ in self._topics.values() if not s.publisher_seen]
         for state in pending:
             self._update_from_graph(state)
-        if all(s.publisher_seen for s, _ in self._topics.values()):
-            self._graph_timer.cancel()
+        self._write_matched_file()
+
+    def _write_matched_file(self) -> None:
+        """``<topic> <matched publishers>`` per line, rewritten (atomically) when a count changes."""
+        text = "".join(f"{name} {state.subscription.get_publisher_count()}\n"
+                       for name, (state, _) in self._topics.items())
+        if text == self._matched_text:
+            return
+        tmp = self._matched_file.with_name(self._matched_file.name + ".tmp")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, self._matched_file)
+        except OSError as err:  # not fatal: the bag is what matters
+            self.get_logger().warn(f"cannot write {self._matched_file} ({err.strerror or err})")
+            return
+        self._matched_text = text
 
     def _add_channel(self, state: _TopicState) -> None:
         if not state.publisher_seen:
@@ -445,10 +510,11 @@ class FlexJointRecorder(Node):
         """
         counts = self.message_counts
         if self._writer.closed:  # closed, or abandoned after a write error
-            try:
-                self._ready_file.unlink(missing_ok=True)
-            except OSError:
-                pass
+            for path in (self._ready_file, self._matched_file):
+                try:
+                    path.unlink(missing_ok=True)
+                except OSError:
+                    pass
             return counts
         for state, _ in self._topics.values():
             if not self._writer.has_topic(state.spec.name):
@@ -460,29 +526,34 @@ class FlexJointRecorder(Node):
                 self._writer.add_topic(state.spec.name, state.spec.type_name, state.definition,
                                        state.qos_yaml, state.type_hash)
         self._writer.close()
-        try:
-            self._ready_file.unlink(missing_ok=True)
-        except OSError:
-            pass
+        for path in (self._ready_file, self._matched_file):
+            try:
+                path.unlink(missing_ok=True)
+            except OSError:
+                pass
         summary = ", ".join(f"{name}: {n}" for name, n in counts.items())
         self.get_logger().info(f"bag {self.output_dir} closed, {sum(counts.values())} messages ({summary})")
         return counts
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console script ``recorder``. Returns the exit status (0, or 2 on a configuration error)."""
+    """Console script ``recorder``. Returns the exit status (0, 2 on a configuration error, 3 on a write
+    error).
+
+    SIGINT / SIGTERM set a flag (rclpy's signal handlers are not installed: they shut the context down from
+    another thread while this one may be taking a message); the loop then takes every queued message, closes
+    the bag and shuts ROS down, all on this thread.
+    """
     stop_signals: list[int] = []
 
     def note_stop(signum: int, _frame: object) -> None:
-        # installed before rclpy.init, so rclpy's own handler (which shuts the context down and wakes the
-        # executor) runs first and then chains to this one; raising nothing here means no
-        # KeyboardInterrupt can land in the middle of a bag write.
-        stop_signals.append(signum)
+        stop_signals.append(signum)  # nothing else: no exception can land in the middle of a bag write
 
     previous = {s: signal.signal(s, note_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     executor = None
+    status = 0
     try:
         try:
             node = FlexJointRecorder()
@@ -492,30 +563,21 @@ def main(args: list[str] | None = None) -> int:
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         try:
-            # wake up every STOP_POLL_S: a stop signal takes effect even if the wait set's wake-up by rclpy's
-            # signal handler is lost (seen: an idle recorder blocked after SIGINT until killed)
-            while not stop_signals and node.context.ok():
-                try:
-                    executor.spin_once(timeout_sec=STOP_POLL_S)
-                except RuntimeError:  # RCLError: the context was shut down (a signal) while it waited
-                    if node.context.ok():
-                        raise
-        except (KeyboardInterrupt, ExternalShutdownException):
+            while not stop_signals and node.context.ok():  # wakes every STOP_POLL_S to see the flag
+                executor.spin_once(timeout_sec=STOP_POLL_S)
+            if stop_signals:
+                node.get_logger().info(f"stopping on {signal.Signals(stop_signals[0]).name}")
+                node.take_all_queued()
+        except ExternalShutdownException:
             pass
         except RecorderWriteError as err:
             print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
-            return WRITE_ERROR_EXIT_STATUS
-        return 0
+            status = WRITE_ERROR_EXIT_STATUS
+        return status
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=0.0)
         if node is not None:
-            if not node.context.ok():
-                # after a signal the context is shut down: a live node's logger would also try /rosout and
-                # print "Failed to publish log message to rosout"; a destroyed node's logger only prints
-                node.destroy_node()
-            if stop_signals:
-                node.get_logger().info(f"stopping on {signal.Signals(stop_signals[0]).name}")
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
