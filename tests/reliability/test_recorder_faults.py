@@ -21,7 +21,6 @@ import resource
 import signal
 import subprocess
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -43,7 +42,7 @@ CHUNK = 16 * 1024
 SMALLEST_RECORD = 43  # MCAP message record of a /clock message: 31 B of record header + 12 B of CDR
 FSIZE_MID_RUN = 100_000
 KILL_AT = 250
-AT_ONCE_S = 5.0  # a refused start exits within this (measured ~1 s)
+AT_ONCE_S = 20.0  # a refused start exits within this: measured ~1 s (the imports), 5-10 s on a loaded machine
 # a domain of its own (leased for the session): a killed recorder stays in the graph for its lease (20 s)
 OWN_DOMAIN = lease_domains(1).id
 TOPICS = [
@@ -113,7 +112,10 @@ def run(tmp_path_factory, helpers):
         args = helpers.params_file_args()
         duration = [Parameter("duration_s", value=DURATION_S)]
         trajectory = TrajectoryNode(cli_args=args, parameter_overrides=duration, context=context)
-        controller = ControllerNode(cli_args=args, context=context)
+        # the controller's watchdog is not under test here: a stall of this busy test process must not make it
+        # send a holding command (an extra /flexjoint/torque message in every bag)
+        controller = ControllerNode(cli_args=args, context=context,
+                                    parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)])
         for node in (trajectory, controller):
             nodes.append(node)
             executor.add_node(node)
@@ -144,26 +146,8 @@ def run(tmp_path_factory, helpers):
                 killed = (time.time_ns(), plant.k)
         spin_until(lambda: False, 0.5)  # let the recorders take what is queued
         note_exits()
-        import sys as _sys
-        _st = Path(f"/proc/{recs['A'].proc.pid}/status").read_text()
-        print("DEBUG pytest SIGINT:", signal.getsignal(signal.SIGINT), [ln for ln in _st.splitlines()
-              if ln.startswith(("SigIgn", "SigCgt", "SigBlk", "State"))], file=_sys.stderr)
         recs["A"].proc.send_signal(signal.SIGINT)
         recs["B"].proc.send_signal(signal.SIGTERM)
-        try:
-            recs["A"].proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            import glob as _glob
-            import sys as _sys
-            pid = recs["A"].proc.pid
-            for task in sorted(_glob.glob(f"/proc/{pid}/task/*")):
-                try:
-                    comm = Path(task, "comm").read_text().strip()
-                    wchan = Path(task, "wchan").read_text().strip()
-                    stack = Path(task, "stack").read_text().strip().splitlines()[:3]
-                except OSError:
-                    continue
-                print("DEBUG A task", task, comm, wchan, stack, file=_sys.stderr)
         for name, r in recs.items():
             try:
                 if name == "F":
