@@ -24,10 +24,12 @@ Faults (docs/reliability.md), each counted per reason in /diagnostics:
   is not k h_s, or a duplicate of the last answered sample; a wrench with NaN/Inf (the state of its stamp is
   then stepped with the force extrapolated linearly from the last two valid wrenches); a trajectory with
   overlapping, unordered or otherwise invalid segments or the wrong channel count (the previous one stays).
-- (re)starts, bumpless (`reset` with z from the measured motion, `bumpless.task_acceleration`, and Gamma from
-  the measured force; at k = 0 from rest, as simulate()): the first state after a trajectory (`start`), a new
-  trajectory, a sample index that goes back (a new plant run), a gap in the sample index (lost states: the
-  plant held the last torque over them), and the first state after the watchdog tripped.
+- (re)starts, bumpless (`reset` with z from the measured motion and Gamma from the measured force, both with
+  the rates of the model under the held torque the state reports: `flexjoint_core.bumpless.restart_point`; at
+  k = 0 from rest, as simulate()): the first state after a trajectory (`start`), a new trajectory, a sample
+  index that goes back (a new plant run), a gap in the sample index (lost states: the plant held the last
+  torque over them), the first state after the watchdog tripped, and a state whose reported held torque is not
+  our last answer (`torque not applied`: the answer came after the plant moved on).
 - mid-run (k > 0) with no torque subscription matched (a restarted controller the plant has not discovered
   yet), or before the trajectory with the robot moving: the state is not answered (counted), so that the
   plant holds its torque and the first step, a bumpless start, is one whose torque the plant receives.
@@ -50,10 +52,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from flexjoint_controller import bumpless, conversions, node_parameters, spinning, topics
+from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_controller.publishing import BackPressurePublisher
-from flexjoint_core import assembly, parameters
+from flexjoint_core import assembly, bumpless, parameters
 from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.trajectory import HybridTrajectory, Profile, Segment, SegmentKind, trajectory_to_dict
 from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
@@ -85,7 +87,11 @@ RESTART_TRAJECTORY = "new trajectory"
 RESTART_STEP_BACK = "step went back"
 RESTART_GAP = "sample gap"
 RESTART_WATCHDOG = "after watchdog"
-RESTART_REASONS = (RESTART_START, RESTART_TRAJECTORY, RESTART_STEP_BACK, RESTART_GAP, RESTART_WATCHDOG)
+RESTART_NOT_APPLIED = "torque not applied"  # the state reports another held torque than our last answer
+RESTART_REASONS = (
+    RESTART_START, RESTART_TRAJECTORY, RESTART_STEP_BACK, RESTART_GAP, RESTART_WATCHDOG, RESTART_NOT_APPLIED
+)
+NOT_APPLIED_TOLERANCE = 1e-9  # relative difference of the reported held torque from our last answer
 
 _STATE_ARRAYS = ("theta", "theta_dot", "psi", "psi_dot")
 _MISSING = object()  # no wrench of this stamp yet (None: its wrench was refused)
@@ -148,6 +154,7 @@ class ControllerNode(Node):
         self._reset_reason: str | None = RESTART_START  # why the next answered state (re)starts, or None
         self._last_step = -1  # sample index last answered
         self._last_state: FlexJointState | None = None  # the last answered state
+        self._last_sent: np.ndarray | None = None  # the torque of our last answer
         self._lambdas: list[tuple[int, np.ndarray]] = []  # the last two valid (step, measured force [N])
         self._states: OrderedDict[int, FlexJointState] = OrderedDict()  # stamp [ns] -> state
         self._wrenches: OrderedDict[int, WrenchStamped | None] = OrderedDict()  # None: refused
@@ -295,6 +302,8 @@ class ControllerNode(Node):
                 reason = RESTART_STEP_BACK  # a new plant run
             elif k > self._last_step + 1:
                 reason = RESTART_GAP  # lost states: the plant held the last torque over them
+            elif self._not_applied(state):
+                reason = RESTART_NOT_APPLIED  # our answer came too late: the plant held another torque
         need_wrench = self.controller is not None and (self._measured or reason is not None)
         wrench = self._wrenches.get(t_ns, _MISSING)
         if need_wrench and wrench is _MISSING:
@@ -325,7 +334,7 @@ class ControllerNode(Node):
         else:
             try:
                 if self._reset_reason is not None:
-                    restarted = self._restart(k, theta, theta_dot, psi, psi_dot, lam)
+                    restarted = self._restart(k, state, theta, theta_dot, psi, psi_dot, lam)
                 result = self.controller.step(k, k * self._h, theta, theta_dot, psi, psi_dot, lam)
                 if not np.all(np.isfinite(result.torque)):
                     raise ValueError(f"non-finite torque {result.torque.tolist()} at step {k}")
@@ -346,12 +355,21 @@ class ControllerNode(Node):
         # the torque first: the plant waits for it
         stamp = state.header.stamp
         self._torque_pub.publish(conversions.torque_command_msg(k, stamp, torque, self._torque_msg))
+        self._last_sent = torque
         if stepped:
             self._cs_pub.publish(
                 conversions.controller_state_msg(k, stamp, result, self._force_source, self._cs_msg)
             )
         self.samples += 1
         self._diagnose(state.header.stamp, level, message, force=restarted is not None)
+
+    def _not_applied(self, state: FlexJointState) -> bool:
+        """The state reports a held torque other than our last answer (late: the plant did not take it)."""
+        held, sent = conversions.held_torque(state), self._last_sent
+        if held is None or sent is None:
+            return False
+        scale = max(1.0, float(np.max(np.abs(sent))))
+        return bool(np.max(np.abs(held - sent)) > NOT_APPLIED_TOLERANCE * scale)
 
     def _substitute_force(self, k: int) -> np.ndarray | None:
         """lambda at sample k for a refused wrench: linear from the last two valid ones (the last one if only
@@ -366,7 +384,7 @@ class ControllerNode(Node):
         k0, lam0 = self._lambdas[0]
         return lam1 + (lam1 - lam0) * ((k - k1) / (k1 - k0)) if k1 != k0 else lam1
 
-    def _restart(self, k, theta, theta_dot, psi, psi_dot, lam) -> str | None:
+    def _restart(self, k, state, theta, theta_dot, psi, psi_dot, lam) -> str | None:
         """Bumpless (re)start at sample k: z from the measured motion, Gamma from the measured force.
 
         Returns the reason, or None for the plain start from rest at k = 0."""
@@ -374,11 +392,13 @@ class ControllerNode(Node):
         if lam is None:
             raise ValueError(f"no valid contact force to (re)start from at step {k}")
         t_s = k * self._h
-        # from rest at k = 0 (the plant's static start): z_0 = 0, exactly as simulate()
-        y_ddot = None if k == 0 else bumpless.task_acceleration(
-            self.controller, t_s, theta, theta_dot, psi, psi_dot, lam
-        )
-        self.controller.reset(t_s, theta, theta_dot, lam, y_ddot=y_ddot)
+        if k == 0:  # from rest (the plant's static start): z_0 = 0, exactly as simulate()
+            self.controller.reset(t_s, theta, theta_dot, lam)
+        else:  # from the measured state and, with the held torque the state reports, its rates
+            point = bumpless.restart_point(
+                self.controller, t_s, theta, theta_dot, psi, psi_dot, lam, conversions.held_torque(state)
+            )
+            self.controller.reset(t_s, theta, theta_dot, lam, point.y_ddot, point.y_dddot, point.lambda_dot)
         self._reset_reason = None
         self.restarts[reason] += 1
         if reason == RESTART_START and k == 0:

@@ -88,8 +88,10 @@ def flexjoint_state_msg(
     psi_dot: np.ndarray,
     contact_force: np.ndarray,
     out: FlexJointState | None = None,
+    torque: np.ndarray | None = None,
 ) -> FlexJointState:
-    """FlexJointState of sample `step` at t_ns; contact_force is the plant's true lambda [N]."""
+    """FlexJointState of sample `step` at t_ns; contact_force is the plant's true lambda [N], torque the
+    torque held over the period that ended at this sample [N m] (None: left empty)."""
     out = FlexJointState() if out is None else out
     set_stamp(out.header.stamp, t_ns)
     out.step = int(step)
@@ -98,7 +100,13 @@ def flexjoint_state_msg(
     out.psi = _f64(psi)
     out.psi_dot = _f64(psi_dot)
     out.contact_force = _f64(contact_force)
+    out.torque = _f64(() if torque is None else torque)
     return out
+
+
+def held_torque(msg: FlexJointState) -> np.ndarray | None:
+    """The torque the plant held over the period ending at this state [N m], or None if not reported."""
+    return _np(msg.torque) if len(msg.torque) else None
 
 
 def flexjoint_state_arrays(
@@ -122,7 +130,8 @@ REASON_NON_FINITE = "non-finite"
 
 def check_flexjoint_state(msg: FlexJointState, n: int, m: int) -> None:
     """Refuse a state with wrong lengths or non-finite values: MessageRejected (a ValueError naming the
-    field), reason REASON_LENGTH or REASON_NON_FINITE. contact_force may be empty (no force sensor)."""
+    field), reason REASON_LENGTH or REASON_NON_FINITE. contact_force and torque may be empty (not measured).
+    """
     for name in ("theta", "theta_dot", "psi", "psi_dot"):
         values = getattr(msg, name)
         if len(values) != n or not all(math.isfinite(v) for v in values):
@@ -137,6 +146,13 @@ def check_flexjoint_state(msg: FlexJointState, n: int, m: int) -> None:
         raise MessageRejected(
             REASON_NON_FINITE, f"FlexJointState.contact_force: need {m} finite values, got {list(force)}"
         )
+    torque = msg.torque
+    if len(torque) not in (0, n):
+        detail = f"FlexJointState.torque: need {n} values or none, got {list(torque)}"
+        raise MessageRejected(REASON_LENGTH, detail)
+    if not all(math.isfinite(v) for v in torque):
+        detail = f"FlexJointState.torque: need {n} finite values, got {list(torque)}"
+        raise MessageRejected(REASON_NON_FINITE, detail)
 
 
 def joint_state_msg(

@@ -238,10 +238,13 @@ class ImplicitInverseDynamicsController:
         theta_dot: np.ndarray,
         lambda_measured: np.ndarray,
         y_ddot: np.ndarray | None = None,
+        y_dddot: np.ndarray | None = None,
+        lambda_dot: np.ndarray | None = None,
     ) -> None:
-        """(Re)start from a measured state: z starts at the measured acceleration y'' (0 at rest) and Gamma at
-        the measured force, both with zero rate, so the first torque continues the measured motion
-        (a bumpless start). Refuses a state where [E; P] is singular."""
+        """(Re)start from a measured state: z starts at the measured acceleration y'' (0 at rest) with rate
+        y''' (0 if None), Gamma at the measured force with rate lambda' (0 if None), so the first torque
+        continues the measured motion (a bumpless start; bumpless.restart_point computes them). Refuses a
+        state where [E; P] is singular."""
         self._evaluate_maps(theta, theta_dot, t_s)
         cond = np.linalg.cond(self._R)
         if not np.isfinite(cond) or cond > 1e10:
@@ -249,10 +252,12 @@ class ImplicitInverseDynamicsController:
                 "initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})"
             )
         z0 = np.zeros(self.n - self.m) if y_ddot is None else np.asarray(y_ddot, dtype=float)
-        self._z_gen.reset(t_s, z0)
-        self._g_gen.reset(t_s, np.asarray(lambda_measured, dtype=float))
+        lam = np.asarray(lambda_measured, dtype=float)
+        self._z_gen.reset(t_s, z0, y_dddot)
+        self._g_gen.reset(t_s, lam, lambda_dot)
         self._increment_prev = None
-        self._lam_prev = None
+        # the force rate of the first step: lambda' if known (the previous sample as if lambda moved at it)
+        self._lam_prev = None if lambda_dot is None else lam - self.config.h_s * np.asarray(lambda_dot, float)
         self._reset_done = True
 
     def step(

@@ -273,7 +273,7 @@ class PlantNode(Node):
         self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
         self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
         state_msg = conversions.flexjoint_state_msg(
-            k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg
+            k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg, torque=self._held_torque
         )
         self._diag_msg_stamp = state_msg.header.stamp
         if self._drop_rng is not None and self._drop_rng.random() < self._drop_p:
