@@ -2,18 +2,15 @@
 (separate processes), the plant (lockstep) in this process so that the torque it holds over every sample is
 known exactly. SIGKILL the controller mid-run, start a new one. While none answers, the plant's timeout holds
 the last torque (one miss per timeout_s); the new controller gets the latched trajectory, answers states only
-once the plant has matched its torque publisher, and starts bumplessly from the first of them (z from the
-measured motion: `bumpless.task_acceleration`; Gamma from the measured force).
+once the plant has matched its torque publisher, and starts bumplessly (flexjoint_core.bumpless.restart_point:
+z and Gamma from the measured state, with the rates y''' and lambda' of its model under the held torque that
+FlexJointState.torque reports); an answer the plant did not take (late) shows as another held torque in the
+next state, and the controller restarts from that state too.
 
-Bound on the torque step at the restart, |T_restart - T_held| <= 20 N m + 25 N m per sample held (the
-outage's length depends on how fast the new process discovers the others). In the core emulation of
-outages of 1-6 samples anywhere in 0.1-0.2 s (mid-motion) the step is 40-88 N m (median ~45), the one-sample
-correction of the rotor over-speed the held torque caused (eq 17 is deadbeat in the rotor rate), not the
-start itself (a start with z = 0 gives 96-168 N m). Measured here: 57-58 N m when the plant takes the new
-controller's answers from its first step; ~160 N m when the plant's reader matched the new writer a few
-samples late, so that the new controller's first answers (up to 7) came after the plant's timeout and were
-not applied, which the controller cannot see. An undisturbed run changes its torque by 1.9 N m per sample
-(median; max 3.3 N m after 60 ms).
+Bound (issue 10): the torque step at the restart is at most the largest sample-to-sample step of the same run
+undisturbed (simulate(), 46.5 N m, at k = 1) plus 20 N m, however many samples the plant held. In the core
+emulation (outages of 1-30 samples at 60, 120 and 250 ms) the step is 2-32 N m with the rates, 40-615 N m
+without them. Measured here: 3.0 N m after 9 held samples.
 """
 
 from __future__ import annotations
@@ -27,17 +24,16 @@ import pytest
 from rclpy.parameter import Parameter
 
 from flexjoint_core.assembly import build_controller, build_trajectory
-from flexjoint_core.simulation import load_params, scenario_path
+from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_plant.plant_node import PlantNode
 from flexjoint_tools.ros_domain import lease_domains
 
 DURATION_S = 0.4
 KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)
 TIMEOUT_S = 0.3  # the plant's lockstep timeout: one miss per 0.3 s while no controller answers
-# bound on the torque step at the restart: the correction of what the held (stale) torque let drift, which
-# grows with the number of samples held (measured: 57 N m after 3, 160 N m after 9, 339 N m once in CI)
-JUMP_BOUND_BASE_NM = 20.0
-JUMP_BOUND_PER_HELD_SAMPLE_NM = 25.0
+JUMP_ALLOWANCE_NM = 20.0  # over the undisturbed run's largest sample-to-sample torque step (issue 10)
+EY_BOUND_M = 1e-3  # |y - y_d| from 20 samples after the restart on: about 2x the 0.3-0.5 mm measured
+ELAM_BOUND_N = 0.3  # |lambda - lambda_d| likewise: about 2x the 0.07-0.14 N measured
 # a domain of its own (leased for the session): a killed node stays in the graph for its lease (20 s)
 OWN_DOMAIN = lease_domains(1).id
 
@@ -118,9 +114,13 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     # answer
     assert last_old < started <= first_new, text2
     jump = np.abs(applied[first_new] - applied[first_new - 1]).max()
-    bound = JUMP_BOUND_BASE_NM + JUMP_BOUND_PER_HELD_SAMPLE_NM * len(unanswered)
-    before = np.array([applied[k] for k in range(60, last_old + 1)])
+    undisturbed = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}}).torque
+    largest_step = np.abs(np.diff(undisturbed, axis=0)).max()
+    bound = largest_step + JUMP_ALLOWANCE_NM
+    before = np.array([applied[k] for k in range(1, last_old + 1)])
+    # before the kill, the run is the undisturbed one: its sample-to-sample steps are within that largest one
     typical = np.abs(np.diff(before, axis=0)).max(axis=1)
+    assert typical.max() <= largest_step + 1e-9, (typical.max(), largest_step)
 
     params = load_params("ideal")
     ctl = build_controller(params["flexjoint_controller"], build_trajectory(params["flexjoint_trajectory"]))
@@ -131,9 +131,9 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     elam = max(abs(measured[k][2] - traj.force_derivatives(k * 1e-3)[0, 0]) for k in tail)
     print(f"\ncontroller killed at sample {killed_at}: last answer {last_old}, the new controller's first "
           f"accepted {first_new} (it started at {started}; {len(unanswered)} samples held at {TIMEOUT_S} s "
-          f"each); torque step at the restart "
-          f"{jump:.3g} N m (bound {bound:g}); before the kill, sample-to-sample: median "
+          f"each); torque step at the restart {jump:.3g} N m (bound {bound:.3g}: the undisturbed largest "
+          f"step {largest_step:.3g} + {JUMP_ALLOWANCE_NM:g}); before the kill, sample-to-sample: median "
           f"{np.median(typical):.3g}, max {typical.max():.3g} N m; from 20 samples after the restart on: "
           f"|y - y_d| <= {ey * 1e3:.3f} mm, |lambda - lambda_d| <= {elam:.3f} N")
     assert jump <= bound, (jump, len(unanswered))
-    assert ey < 0.01 and elam < 5.0
+    assert ey < EY_BOUND_M and elam < ELAM_BOUND_N, (ey, elam)
