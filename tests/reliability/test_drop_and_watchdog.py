@@ -25,10 +25,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from flexjoint_controller import conversions, topics
-from flexjoint_controller.bumpless import task_acceleration
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.bumpless import restart_point
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
@@ -77,9 +77,11 @@ def emulate(drops, duration_s=DURATION_S, overrides=None):
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
         if k not in drops:
             if last < 0 or k > last + 1:
-                y_ddot = None if k == 0 else task_acceleration(ctl, k * h, s.theta, s.theta_dot, s.psi,
-                                                               s.psi_dot, lam)
-                ctl.reset(k * h, s.theta, s.theta_dot, lam, y_ddot=y_ddot)
+                if k == 0:
+                    ctl.reset(0.0, s.theta, s.theta_dot, lam)
+                else:  # from the state and the held torque it reports, as the node does
+                    point = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, held)
+                    ctl.reset(k * h, s.theta, s.theta_dot, lam, point.y_ddot, point.y_dddot, point.lambda_dot)
             held = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
             last = k
         out["torque"].append(held)
