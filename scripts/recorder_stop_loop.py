@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stops", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--recorder", default=str(RECORDER), help="recorder executable (default: installed)")
+    ap.add_argument("--no-matched-file", action="store_true", help="the recorder writes no .matched file")
     args = ap.parse_args(argv)
     rng = random.Random(args.seed)
     lease = lease_domains(1)
@@ -109,11 +110,13 @@ def main(argv: list[str] | None = None) -> int:
                                      "-p", f"topics:={topics_param}"], env=env,
                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             deadline = time.monotonic() + 60.0
+            # both sides matched: the recorder's subscriptions (its .matched file) and our publishers
             while time.monotonic() < deadline and proc.poll() is None and not (
-                    ready_file_path(bag).is_file() and _matched(bag)):
+                    ready_file_path(bag).is_file() and (args.no_matched_file or _matched(bag))
+                    and all(pub.get_subscription_count() > 0 for pub in pubs)):
                 executor.spin_once(timeout_sec=0.01)
-                if ready_file_path(bag).is_file() and time.monotonic() > deadline - 55.0:
-                    break  # a recorder without a .matched file (an older one): 5 s after its ready file
+            if time.monotonic() >= deadline:
+                failures.append(f"stop {i}: the recorder did not match within 60 s")
             wait_s = rng.uniform(0.0, 0.3)
             end = time.monotonic() + wait_s
             while time.monotonic() < end:
