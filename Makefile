@@ -4,7 +4,7 @@ ROOT := $(abspath .)
 PYTEST_ARGS ?=
 ENV := source $(ROOT)/scripts/env.sh
 
-.PHONY: setup test demo report bench lint clean
+.PHONY: setup test demo report bench lint soak clean
 
 setup:
 	@bash scripts/setup.sh
@@ -17,6 +17,9 @@ lint: setup
 
 demo: setup
 	@bash scripts/run_demo.sh
+
+soak:
+	@bash scripts/soak.sh
 
 bench: setup
 	@$(ENV) && python -m flexjoint_tools.bench
