@@ -1,0 +1,306 @@
+"""MuJoCo plant: its model equals Pinocchio's, and it agrees with the eq-(30) plant in open and closed loop.
+
+The two plants share the robot and differ in the contact (MuJoCo: unilateral, compliant; eq 30: ideal and
+bilateral) and in the integrator (MuJoCo's semi-implicit Euler or RK4 at 1/4 ms; eq 30: RK4). Tolerances are
+about twice what was measured (docs/mujoco.md lists the measured figures and why they are what they are).
+"""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.mujoco_model import ContactSettings, build_mjcf, link_joint_name, rotor_joint_name
+from flexjoint_core.mujoco_plant import MujocoPlant
+from flexjoint_core.plant import PlantState, static_equilibrium
+from flexjoint_core.robot_model import paper_3r
+from flexjoint_core.sampled_plant import Eq30Plant, SampledPlant
+from flexjoint_core.simulation import load_params, simulate
+
+OPEN_LOOP_S = 0.2
+CLOSED_LOOP_S = 1.0  # the whole `ideal` scenario
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return paper_3r()
+
+
+@pytest.fixture(scope="module")
+def ideal_setup():
+    params = load_params("ideal")
+    return params, build_plant(params["flexjoint_plant"])
+
+
+def mujoco_plant(setup, h_s=1e-3, **settings):
+    return MujocoPlant.on_plane(setup.robot, setup.constraint, h_s, setup.state0, ContactSettings(**settings))
+
+
+def run_closed_loop(plant: SampledPlant, controller, steps: int) -> dict[str, np.ndarray]:
+    """Sample k: state and lambda_k to the controller, T_{k+1} held over [t_k, t_k+1] (simulate()'s order)."""
+    out = {
+        k: np.zeros((steps, plant.n if k in ("theta", "psi", "torque") else 1))
+        for k in ("theta", "psi", "torque", "lam")
+    }
+    out["y"] = np.zeros((steps, plant.n - plant.m))
+    out["gap"] = np.zeros(steps)
+    s = plant.state
+    controller.reset(s.t_s, s.theta, s.theta_dot, plant.contact_force())
+    for k in range(steps):
+        s = plant.state
+        lam = plant.contact_force()
+        res = controller.step(k, s.t_s, s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
+        out["theta"][k], out["psi"][k], out["torque"][k], out["lam"][k] = s.theta, s.psi, res.torque, lam
+        out["y"][k] = res.y
+        out["gap"][k] = plant.constraint_violation()
+        if k + 1 < steps:
+            plant.hold(res.torque)
+    return out
+
+
+# -- the model --------------------------------------------------------------------------------------------
+
+
+def test_mujoco_mass_matrix_bias_and_kinematics_equal_pinocchio(robot):
+    model = mujoco.MjModel.from_xml_string(build_mjcf(robot, (1.0, 0.0, 0.0), 0.3))
+    data = mujoco.MjData(model)
+    names = robot.joint_names
+    lq = [model.joint(link_joint_name(j)).qposadr[0] for j in names]
+    lv = [model.joint(link_joint_name(j)).dofadr[0] for j in names]
+    rq = [model.joint(rotor_joint_name(j)).qposadr[0] for j in names]
+    rv = [model.joint(rotor_joint_name(j)).dofadr[0] for j in names]
+    rng = np.random.default_rng(3)
+    M = np.zeros((model.nv, model.nv))
+    for _ in range(5):
+        theta, theta_dot = rng.uniform(-math.pi, math.pi, 3), rng.normal(scale=2.0, size=3)
+        psi, psi_dot = theta + rng.uniform(-0.05, 0.05, 3), rng.normal(scale=2.0, size=3)
+        data.qpos[lq], data.qvel[lv], data.qpos[rq], data.qvel[rv] = theta, theta_dot, psi, psi_dot
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, M)
+        assert np.abs(M[np.ix_(lv, lv)] - robot.mass_matrix(theta)).max() < 1e-9  # link M of eq (1)
+        assert np.abs(M[np.ix_(lv, rv)]).max() < 1e-9  # rotors decoupled from the links (eq 30)
+        assert np.abs(M[np.ix_(rv, rv)] - np.diag(robot.I_r)).max() < 1e-9  # I = r^2 I^r
+        assert np.abs(data.qfrc_bias[lv] - robot.nonlinear_effects(theta, theta_dot)).max() < 1e-9  # Q
+        assert np.abs(data.qfrc_bias[rv]).max() < 1e-9
+        # the tendon is the spring of eqs (1)-(2): -K (theta - psi) on the link, +K (theta - psi) on the rotor
+        spring = robot.K * (theta - psi)
+        assert np.abs(data.qfrc_passive[lv] + spring).max() < 1e-9 * np.abs(spring).max()
+        assert np.abs(data.qfrc_passive[rv] - spring).max() < 1e-9 * np.abs(spring).max()
+        assert np.abs(data.site_xpos[0] - robot.end_point(theta)).max() < 1e-12
+
+
+def test_rotor_damping_and_transmission_damping_enter_as_eq_2(robot):
+    model = mujoco.MjModel.from_xml_string(build_mjcf(robot, (1.0, 0.0, 0.0), 0.3))
+    assert np.allclose(
+        model.dof_damping[[model.joint(rotor_joint_name(j)).dofadr[0] for j in robot.joint_names]], robot.D_r
+    )
+    assert np.allclose(model.tendon_stiffness, robot.K) and np.allclose(model.tendon_damping, robot.D)
+    assert np.all(model.actuator_gear[:, 0] == 1.0) and not np.any(model.actuator_ctrllimited)
+
+
+# -- the protocol and the sign of lambda -------------------------------------------------------------------
+
+
+def test_both_plants_are_sampled_plants_with_the_same_state(ideal_setup):
+    _, setup = ideal_setup
+    eq30, mj = Eq30Plant(setup.plant, setup.state0), mujoco_plant(setup)
+    for plant in (eq30, mj):
+        assert isinstance(plant, SampledPlant)
+        assert (plant.n, plant.m, plant.h_s) == (3, 1, 1e-3)
+        assert np.array_equal(plant.state.theta, setup.state0.theta)
+        assert np.array_equal(plant.state.psi, setup.state0.psi)
+        assert plant.constraint_violation() < 1e-12
+    state = mj.hold(np.array(setup.robot.gravity(setup.state0.theta)))  # the holding torque: stays at rest
+    assert state.step == 1 and state.t_s == pytest.approx(1e-3)
+    assert np.abs(state.theta - setup.state0.theta).max() < 1e-9
+
+
+def test_pressing_into_the_plane_gives_a_positive_lambda_and_pulling_away_none(ideal_setup):
+    _, setup = ideal_setup
+    robot, theta0 = setup.robot, setup.state0.theta
+    J = robot.point_kinematics(theta0, np.zeros(3)).J
+    normal = setup.constraint.normal
+    hold = robot.gravity(theta0)
+    for push_n, sign in ((20.0, 1.0), (-20.0, -1.0)):
+        torque = hold + J.T @ (normal * push_n)  # the end point pushes with push_n along +n
+        eq30, mj = Eq30Plant(setup.plant, setup.state0), mujoco_plant(setup)
+        for _ in range(30):
+            eq30.hold(torque)
+            mj.hold(torque)
+        assert np.sign(eq30.contact_force()[0]) == sign  # bilateral: pulls back when pulled
+        if sign > 0:
+            assert mj.contact_force()[0] == pytest.approx(eq30.contact_force()[0], rel=0.05)
+            assert 0.0 < mj.gap_m() < 5e-6  # compliant: the sphere penetrates by micrometres
+        else:
+            assert mj.contact_force()[0] == 0.0  # unilateral: no pull, the end point leaves the plane
+            assert mj.gap_m() < -1e-6
+
+
+# -- open loop ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def open_loop_torques():
+    res = simulate("ideal", {"flexjoint_plant": {"duration_s": OPEN_LOOP_S}})
+    return res
+
+
+@pytest.mark.parametrize(
+    ("integrator", "theta_tol_rad", "lambda_tol_n"),
+    [("Euler", 1e-3, 0.5), ("RK4", 1e-5, 0.25)],
+)
+def test_open_loop_same_torques_give_the_same_motion_and_force(
+    ideal_setup, open_loop_torques, integrator, theta_tol_rad, lambda_tol_n
+):
+    """Measured (0.2 s): Euler theta 4.8e-4 rad, psi 4.9e-4 rad, lambda 0.23 N (first order: half at half the
+    timestep); RK4 3.0e-6 rad, 3.4e-6 rad, 0.12 N (the contact compliance: a 1.2-2.2 um penetration)."""
+    _, setup = ideal_setup
+    res = open_loop_torques
+    eq30, mj = Eq30Plant(setup.plant, setup.state0), mujoco_plant(setup, integrator=integrator)
+    d_theta = d_psi = d_lam = 0.0
+    for k in range(len(res.t)):
+        a, b = eq30.state, mj.state
+        assert np.abs(a.theta - res.theta[k]).max() < 1e-12  # the adapter reproduces simulate()'s plant
+        d_theta = max(d_theta, float(np.abs(a.theta - b.theta).max()))
+        d_psi = max(d_psi, float(np.abs(a.psi - b.psi).max()))
+        d_lam = max(d_lam, abs(float(eq30.contact_force()[0] - mj.contact_force()[0])))
+        if res.lambda_desired[k, 0] > 1.0:
+            assert mj.contact_force()[0] > 0.0
+        if k + 1 < len(res.t):
+            eq30.hold(res.torque[k])
+            mj.hold(res.torque[k])
+    print(f"open loop {integrator}: theta {d_theta:.2e} rad, psi {d_psi:.2e} rad, lambda {d_lam:.3f} N")
+    assert d_theta < theta_tol_rad
+    assert d_psi < theta_tol_rad
+    assert d_lam < lambda_tol_n
+    assert float(res.contact_force[-1, 0]) == pytest.approx(50.0, abs=0.1)  # loaded: the test compares forces
+
+
+# -- closed loop -------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def closed_loops(ideal_setup):
+    params, setup = ideal_setup
+    reference = simulate("ideal", {"flexjoint_plant": {"duration_s": CLOSED_LOOP_S}})
+    steps = len(reference.t)
+    cp, tp = params["flexjoint_controller"], params["flexjoint_trajectory"]
+    eq30 = run_closed_loop(
+        Eq30Plant(setup.plant, setup.state0), build_controller(cp, build_trajectory(tp)), steps
+    )
+    mj = run_closed_loop(mujoco_plant(setup), build_controller(cp, build_trajectory(tp)), steps)
+    return reference, eq30, mj
+
+
+def test_the_loop_on_eq30plant_reproduces_simulate(closed_loops):
+    # equal to round-off: 1e-16 rad differences (Eigen's vectorised paths), which can change an iteration
+    # count of eq (29) (tolerance 1e-10 rad/s) and so the torque by ~1e-8 N m
+    reference, eq30, _ = closed_loops
+    assert np.abs(eq30["theta"] - reference.theta).max() < 1e-12
+    assert np.abs(eq30["torque"] - reference.torque).max() < 1e-6
+    assert np.abs(eq30["lam"] - reference.contact_force).max() < 1e-9
+
+
+def test_ideal_scenario_on_mujoco_agrees_with_eq30_while_in_contact(closed_loops):
+    """Frictionless stiff contact, default settings. Measured over 0 - 0.6 s (the force phase, lambda^d > 0
+    until t = 0.6 s): theta 1.7e-4 rad, y 8.3e-5 m, lambda 0.011 N, torque 0.94 N m (of 293 N m)."""
+    reference, _, mj = closed_loops
+    contact = reference.lambda_desired[:, 0] > 0.0
+    in_phase = reference.t <= 0.6
+    y_err_eq30 = np.abs(reference.y - reference.y_desired).max(axis=1)
+    y_err_mj = np.abs(mj["y"] - reference.y_desired).max(axis=1)
+    f_err_eq30 = np.abs(reference.contact_force[:, 0] - reference.lambda_desired[:, 0])
+    f_err_mj = np.abs(mj["lam"][:, 0] - reference.lambda_desired[:, 0])
+    d_theta = np.abs(mj["theta"] - reference.theta).max(axis=1)[in_phase].max()
+    d_lam = np.abs(mj["lam"][:, 0] - reference.contact_force[:, 0])[in_phase].max()
+    d_torque = np.abs(mj["torque"] - reference.torque).max(axis=1)[in_phase].max()
+    print(
+        f"closed loop 0-0.6 s: theta {d_theta:.2e} rad, lambda {d_lam:.4f} N, torque {d_torque:.3f} N m; "
+        f"position error eq30 {y_err_eq30[in_phase].max():.3e} m, mujoco {y_err_mj[in_phase].max():.3e} m; "
+        f"force error eq30 {f_err_eq30[in_phase].max():.4f} N, mujoco {f_err_mj[in_phase].max():.4f} N"
+    )
+    assert np.all(mj["lam"][contact, 0] > 0.0)  # contact held while the desired force is positive
+    assert d_theta < 5e-4
+    assert d_lam < 0.05
+    assert d_torque < 2.0
+    assert np.abs(y_err_mj - y_err_eq30)[in_phase].max() < 2e-4  # position error: the same to 0.2 mm
+    assert np.abs(f_err_mj - f_err_eq30)[in_phase].max() < 0.05  # force error: the same to 0.05 N
+
+
+def test_with_the_desired_force_back_at_zero_the_end_point_leaves_the_surface(closed_loops):
+    """Unilateral contact: once lambda^d = 0 (t > 0.6 s) MuJoCo's surface cannot hold the end point, which
+    nothing else steers along the normal, while eq (30)'s bilateral constraint keeps |g| at ~0."""
+    reference, _, mj = closed_loops
+    after = reference.t > 0.65
+    assert np.all(mj["lam"][after, 0] == 0.0)
+    assert reference.constraint_violation_m[after].max() < 1e-9
+    print(
+        f"after the force phase: |g| up to {mj['gap'][after].max() * 1e3:.2f} mm (eq 30: "
+        f"{reference.constraint_violation_m[after].max():.1e} m)"
+    )
+    assert mj["gap"][-1] > 1e-3  # measured 8.8 mm at 1 s
+    # motion along the plane still follows the eq-(30) run closely (the task coordinates)
+    assert np.abs(mj["y"] - reference.y)[after].max() < 0.01
+
+
+# -- refused settings --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("field", "kwargs"),
+    [
+        ("timestep_s", {"timestep_s": 0.0}),
+        ("timestep_s", {"timestep_s": float("nan")}),
+        ("solref", {"solref": (0.0001, 1.0)}),  # below 2 timesteps: MuJoCo would clamp it silently
+        ("solref", {"solref": (0.001, 0.0)}),
+        ("solref", {"solref": (0.001,)}),
+        ("solimp", {"solimp": (1.0, 0.1, 0.001, 0.5, 2.0)}),
+        ("solimp", {"solimp": (0.1, 0.1, 0.0, 0.5, 2.0)}),
+        ("solimp", {"solimp": (0.1, 0.1, 0.001, 0.5, 0.5)}),
+        ("solreffriction", {"solreffriction": (0.0001, 1.0)}),
+        ("friction", {"friction": (-0.1, 0.0, 0.0), "condim": 3}),
+        ("friction", {"friction": (0.5, 0.0, 0.0)}),  # friction with condim 1 would be ignored
+        ("condim", {"condim": 2}),
+        ("condim", {"condim": True}),
+        ("integrator", {"integrator": "Verlet"}),
+        ("contact_radius_m", {"contact_radius_m": -0.001}),
+    ],
+)
+def test_bad_contact_settings_are_refused_naming_the_setting(field, kwargs):
+    with pytest.raises(ConfigError) as err:
+        ContactSettings(**kwargs)
+    assert err.value.field == field
+    assert str(err.value).startswith(f"{field}: got ")
+
+
+def test_bad_plant_arguments_are_refused(robot):
+    state0 = static_equilibrium(robot, robot.initial_pose)
+    x1 = float(robot.end_point(robot.initial_pose)[0])
+    cases = [
+        ("h_s", dict(plane_normal=(1.0, 0.0, 0.0), plane_offset_m=x1, h_s=0.0011, state0=state0)),
+        ("h_s", dict(plane_normal=(1.0, 0.0, 0.0), plane_offset_m=x1, h_s=-1e-3, state0=state0)),
+        ("plane_normal", dict(plane_normal=(1.0, 1.0, 0.0), plane_offset_m=x1, h_s=1e-3, state0=state0)),
+        (
+            "plane_offset_m",
+            dict(plane_normal=(1.0, 0.0, 0.0), plane_offset_m=math.inf, h_s=1e-3, state0=state0),
+        ),
+        (
+            "state0.theta",
+            dict(
+                plane_normal=(1.0, 0.0, 0.0),
+                plane_offset_m=x1,
+                h_s=1e-3,
+                state0=PlantState(np.zeros(2), np.zeros(3), np.zeros(3), np.zeros(3)),
+            ),
+        ),
+    ]
+    for field, kwargs in cases:
+        with pytest.raises(ConfigError) as err:
+            MujocoPlant(robot, **kwargs)
+        assert err.value.field == field
+    plant = MujocoPlant(robot, (1.0, 0.0, 0.0), x1, 1e-3, state0)
+    with pytest.raises(ValueError, match="torque"):
+        plant.hold(np.array([0.0, math.nan, 0.0]))
