@@ -10,13 +10,14 @@ import math
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.mujoco_model import ContactSettings, build_mjcf, link_joint_name, rotor_joint_name
 from flexjoint_core.mujoco_plant import MujocoPlant
 from flexjoint_core.plant import PlantState, static_equilibrium
-from flexjoint_core.robot_model import paper_3r
+from flexjoint_core.robot_model import load_robot, paper_3r
 from flexjoint_core.sampled_plant import Eq30Plant, SampledPlant
 from flexjoint_core.simulation import load_params, simulate
 
@@ -64,10 +65,72 @@ def run_closed_loop(plant: SampledPlant, controller, steps: int) -> dict[str, np
 # -- the model --------------------------------------------------------------------------------------------
 
 
-def test_mujoco_mass_matrix_bias_and_kinematics_equal_pinocchio(robot):
+# A tree of 4 joints with rotated origins, an unaligned axis, off-diagonal inertias, a side branch (j4),
+# gravity off the axes and nonzero transmission and rotor damping: what the paper's 3R does not exercise.
+TREE_URDF = """<robot name="tree4">
+  <link name="base_link"/>
+  <joint name="j1" type="revolute">
+    <parent link="base_link"/><child link="l1"/>
+    <origin xyz="0.1 0.05 -0.02" rpy="0.1 -0.2 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="l1"><inertial><origin xyz="0.02 0.1 0.01" rpy="0.3 0.1 -0.4"/><mass value="3.0"/>
+    <inertia ixx="0.05" ixy="0.004" ixz="-0.002" iyy="0.03" iyz="0.001" izz="0.045"/></inertial></link>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0.3 0.05" rpy="-0.5 0.2 0.1"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="l2"><inertial><origin xyz="0.25 0.01 0" rpy="0 0 0.2"/><mass value="2.0"/>
+    <inertia ixx="0.002" ixy="0.0001" ixz="0" iyy="0.04" iyz="0" izz="0.041"/></inertial></link>
+  <joint name="j3" type="revolute">
+    <parent link="l2"/><child link="l3"/>
+    <origin xyz="0.5 0 0" rpy="0.7 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="l3"><inertial><origin xyz="0.2 0 0.01" rpy="0 0 0"/><mass value="1.0"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="j4" type="revolute">
+    <parent link="l2"/><child link="l4"/>
+    <origin xyz="0.2 0.1 0" rpy="0 0.4 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="l4"><inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="tip_joint" type="fixed">
+    <parent link="l3"/><child link="tip"/><origin xyz="0.4 0.02 -0.01" rpy="0.1 0.2 0.3"/>
+  </joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module", params=["paper_3r", "tree4"])
+def any_robot(request, tmp_path_factory):
+    if request.param == "paper_3r":
+        return paper_3r()
+    folder = tmp_path_factory.mktemp("tree4")
+    (folder / "tree.urdf").write_text(TREE_URDF)
+    joints = {
+        f"j{i}": {
+            "stiffness_n_m_per_rad": 1000.0 * i,
+            "damping_n_m_s_per_rad": 2.0 * i,
+            "rotor_inertia_kg_m2": 1e-5 * i,
+            "rotor_damping_n_m_s_per_rad": 1e-4 * i,
+            "gear_ratio": 50.0 + i,
+        }
+        for i in range(1, 5)
+    }
+    doc = {"end_effector_frame": "tip", "gravity_m_s2": [0.5, -9.81, 0.3], "joints": joints}
+    (folder / "tree.yaml").write_text(yaml.safe_dump(doc))
+    return load_robot(folder / "tree.urdf", folder / "tree.yaml")
+
+
+def test_mujoco_mass_matrix_bias_and_kinematics_equal_pinocchio(any_robot):
+    robot = any_robot
     model = mujoco.MjModel.from_xml_string(build_mjcf(robot, (1.0, 0.0, 0.0), 0.3))
     data = mujoco.MjData(model)
-    names = robot.joint_names
+    names, n = robot.joint_names, robot.n
     lq = [model.joint(link_joint_name(j)).qposadr[0] for j in names]
     lv = [model.joint(link_joint_name(j)).dofadr[0] for j in names]
     rq = [model.joint(rotor_joint_name(j)).qposadr[0] for j in names]
@@ -75,8 +138,8 @@ def test_mujoco_mass_matrix_bias_and_kinematics_equal_pinocchio(robot):
     rng = np.random.default_rng(3)
     M = np.zeros((model.nv, model.nv))
     for _ in range(5):
-        theta, theta_dot = rng.uniform(-math.pi, math.pi, 3), rng.normal(scale=2.0, size=3)
-        psi, psi_dot = theta + rng.uniform(-0.05, 0.05, 3), rng.normal(scale=2.0, size=3)
+        theta, theta_dot = rng.uniform(-math.pi, math.pi, n), rng.normal(scale=2.0, size=n)
+        psi, psi_dot = theta + rng.uniform(-0.05, 0.05, n), rng.normal(scale=2.0, size=n)
         data.qpos[lq], data.qvel[lv], data.qpos[rq], data.qvel[rv] = theta, theta_dot, psi, psi_dot
         mujoco.mj_forward(model, data)
         mujoco.mj_fullM(model, data, M)
@@ -85,10 +148,12 @@ def test_mujoco_mass_matrix_bias_and_kinematics_equal_pinocchio(robot):
         assert np.abs(M[np.ix_(rv, rv)] - np.diag(robot.I_r)).max() < 1e-9  # I = r^2 I^r
         assert np.abs(data.qfrc_bias[lv] - robot.nonlinear_effects(theta, theta_dot)).max() < 1e-9  # Q
         assert np.abs(data.qfrc_bias[rv]).max() < 1e-9
-        # the tendon is the spring of eqs (1)-(2): -K (theta - psi) on the link, +K (theta - psi) on the rotor
-        spring = robot.K * (theta - psi)
-        assert np.abs(data.qfrc_passive[lv] + spring).max() < 1e-9 * np.abs(spring).max()
-        assert np.abs(data.qfrc_passive[rv] - spring).max() < 1e-9 * np.abs(spring).max()
+        # the tendon is the spring-damper of eqs (1)-(2): -(K (theta - psi) + D (theta' - psi')) on the
+        # link, the opposite on the rotor, which also has -D^r psi'
+        elastic = robot.K * (theta - psi) + robot.D * (theta_dot - psi_dot)
+        scale = np.abs(elastic).max()
+        assert np.abs(data.qfrc_passive[lv] + elastic).max() < 1e-9 * scale
+        assert np.abs(data.qfrc_passive[rv] - (elastic - robot.D_r * psi_dot)).max() < 1e-9 * scale
         assert np.abs(data.site_xpos[0] - robot.end_point(theta)).max() < 1e-12
 
 
