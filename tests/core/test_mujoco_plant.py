@@ -325,7 +325,9 @@ def test_with_the_desired_force_back_at_zero_the_end_point_leaves_the_surface(cl
         ("solimp", {"solimp": (1.0, 0.1, 0.001, 0.5, 2.0)}),
         ("solimp", {"solimp": (0.1, 0.1, 0.0, 0.5, 2.0)}),
         ("solimp", {"solimp": (0.1, 0.1, 0.001, 0.5, 0.5)}),
-        ("solreffriction", {"solreffriction": (0.0001, 1.0)}),
+        ("solreffriction", {"solreffriction": (0.0001, 1.0), "cone": "elliptic"}),
+        ("solreffriction", {"solreffriction": (0.01, 1.0)}),  # ignored by the pyramidal cone
+        ("cone", {"cone": "round"}),
         ("friction", {"friction": (-0.1, 0.0, 0.0), "condim": 3}),
         ("friction", {"friction": (0.5, 0.0, 0.0)}),  # friction with condim 1 would be ignored
         ("condim", {"condim": 2}),

@@ -53,6 +53,7 @@ NEGLIGIBLE_MASS_KG = 1e-12
 NEGLIGIBLE_INERTIA_KG_M2 = 1e-12
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 CONDIMS = (1, 3, 4, 6)
+CONES = ("pyramidal", "elliptic")
 END_POINT_SITE = "end_point"
 CONTACT_GEOM = "contact_point"
 PLANE_GEOM = "surface"
@@ -73,8 +74,10 @@ class ContactSettings:
         solimp: (d0, d_width, width [m], midpoint, power) impedance, 0 < d0, d_width < 1, width > 0,
             0 < midpoint < 1, power >= 1.
         solreffriction: (time constant [s], damping ratio) of the friction rows; (0, 0) uses solref.
+            MuJoCo applies it with the elliptic cone only, so it is refused with the pyramidal one.
         friction: (tangential, torsional, rolling) coefficients >= 0; they act only with condim > 1.
         condim: 1 (frictionless), 3 (tangential friction), 4 (+ torsional), 6 (+ rolling).
+        cone: friction cone, "pyramidal" (MuJoCo's default) or "elliptic".
         integrator: one of INTEGRATORS (MuJoCo's names).
         contact_radius_m: radius of the sphere at the end point [m], > 0.
     """
@@ -85,6 +88,7 @@ class ContactSettings:
     solreffriction: tuple[float, float] = (0.0, 0.0)
     friction: tuple[float, float, float] = (0.0, 0.0, 0.0)
     condim: int = 1
+    cone: str = "pyramidal"
     integrator: str = "Euler"
     contact_radius_m: float = 0.001
 
@@ -114,6 +118,10 @@ class ContactSettings:
                 self.solreffriction,
                 f"(0, 0) (use solref) or (time constant >= {2.0 * dt:g} s, damping ratio > 0)",
             )
+        if self.cone not in CONES:
+            raise ConfigError("cone", self.cone, " | ".join(CONES))
+        if fr != (0.0, 0.0) and self.cone != "elliptic":
+            raise ConfigError("solreffriction", self.solreffriction, '(0, 0) unless cone = "elliptic"')
         friction = _numbers("friction", self.friction, 3)
         if min(friction) < 0.0:
             raise ConfigError(
@@ -299,7 +307,7 @@ def build_mjcf(
             f'<mujoco model="{model.name or "robot"}_flexible">',
             '  <compiler angle="radian" autolimits="true"/>',
             f'  <option timestep="{_f(s.timestep_s)}" gravity="{_v(robot.gravity_m_s2)}" '
-            f'integrator="{s.integrator}"/>',
+            f'integrator="{s.integrator}" cone="{s.cone}"/>',
             "  <worldbody>",
             f'    <geom name="{PLANE_GEOM}" type="plane" pos="{_v(plane_pos)}" zaxis="{_v(-normal)}" '
             'size="0 0 1" contype="0" conaffinity="0"/>',
