@@ -307,8 +307,10 @@ def test_with_the_desired_force_back_at_zero_the_end_point_leaves_the_surface(cl
         f"{reference.constraint_violation_m[after].max():.1e} m)"
     )
     assert mj["gap"][-1] > 1e-3  # measured 8.8 mm at 1 s
-    # motion along the plane still follows the eq-(30) run closely (the task coordinates)
-    assert np.abs(mj["y"] - reference.y)[after].max() < 0.01
+    # the motion along the plane (the task coordinates) still follows the eq-(30) run: measured 3.8e-6 m
+    dy = np.abs(mj["y"] - reference.y)[after].max()
+    print(f"y from the eq-(30) run after the force phase: {dy:.2e} m")
+    assert dy < 1e-5
 
 
 # -- refused settings --------------------------------------------------------------------------------------
