@@ -1,14 +1,8 @@
-"""A stateful sampled plant: the protocol a closed loop drives, and its adapter for the eq-(30) plant.
+"""A plant sampled every h_s with the torque held over each period (zero-order hold): the protocol every
+simulated robot implements, so that the closed loop, the plant node and the tests can run any of them.
 
-At sample k the loop reads `state` (theta_k, theta_dot_k, psi_k, psi_dot_k at t_k) and `contact_force()`
-(lambda_k), computes the torque T_{k+1} and calls `hold(T_{k+1})`, which applies it over [t_k, t_k + h_s]
-with a zero-order hold and advances the plant to sample k + 1. Two plants implement it: `Eq30Plant`
-(the eq-(30) model, FlexJointPlant) and `mujoco_plant.MujocoPlant` (MuJoCo), so either can be driven by
-the same loop.
-
-Sign of lambda (both plants): the surface pushes the end point with -n lambda, n the plane normal of
-PlaneConstraint, so pressing into the surface along +n gives lambda > 0 (eq 30, F^c = E^T lambda on the
-left of eq 1).
+`FlexJointPlant` (eq 30) is functional, state in and state out; `Eq30Plant` holds its state and advances it.
+Other engines (e.g. MuJoCo) implement `SampledPlant` directly.
 """
 
 from __future__ import annotations
@@ -24,12 +18,12 @@ __all__ = ["Eq30Plant", "SampledPlant"]
 
 @runtime_checkable
 class SampledPlant(Protocol):
-    """A plant advanced one sampling period at a time by a held torque.
+    """A simulated robot at sample k: its state, its force sensor, and one held torque to the next sample.
 
     Attributes:
-        n: number of joints.
-        m: number of contact force components (constraints).
-        h_s: sampling period [s].
+        n: joints.
+        m: constraints (contact force components).
+        h_s: sample period [s].
     """
 
     n: int
@@ -38,39 +32,28 @@ class SampledPlant(Protocol):
 
     @property
     def state(self) -> PlantState:
-        """theta, theta_dot, psi, psi_dot, t_s and step at the current sample k (a copy)."""
+        """The state at the current sample k (state.step == k, state.t_s == k h_s)."""
         ...
 
     def contact_force(self) -> np.ndarray:
-        """lambda_k (m,) [N], eq (30)'s sign convention (pressing into the surface: lambda > 0)."""
+        """lambda_k (m,) [N] at the current sample, in the sign of eq (30) (pushing into the surface: > 0)."""
         ...
 
     def hold(self, torque: np.ndarray) -> PlantState:
-        """Apply torque (n,) [N m] over [t_k, t_k + h_s] (zero-order hold), advance to k + 1, return it."""
+        """Hold `torque` (n,) [N m] over [t_k, t_k + h_s], advance to sample k + 1 and return its state."""
         ...
 
     def constraint_violation(self) -> float:
-        """|g| of the constraint at the current state [m]."""
+        """|g(x, t)| at the current sample [m]."""
         ...
 
 
-def _copy(state: PlantState) -> PlantState:
-    return PlantState(
-        state.theta.copy(),
-        state.theta_dot.copy(),
-        state.psi.copy(),
-        state.psi_dot.copy(),
-        state.t_s,
-        state.step,
-    )
-
-
 class Eq30Plant:
-    """The eq-(30) plant (ideal bilateral constraint, RK4 over each period) as a SampledPlant.
+    """The eq-(30) plant (`FlexJointPlant`, RK4 under zero-order hold) with its state held between samples.
 
     Args:
-        plant: the FlexJointPlant (robot, constraint, h_s, substeps).
-        state0: the initial state (copied).
+        plant: the functional plant.
+        state0: the state at sample 0 (e.g. `static_equilibrium`).
     """
 
     def __init__(self, plant: FlexJointPlant, state0: PlantState) -> None:
@@ -78,18 +61,22 @@ class Eq30Plant:
         self.n = plant.robot.n
         self.m = plant.m
         self.h_s = plant.h_s
-        self._state = _copy(state0)
+        self._state = state0
+        self._lam: np.ndarray | None = None
 
     @property
     def state(self) -> PlantState:
-        return _copy(self._state)
+        return self._state
 
     def contact_force(self) -> np.ndarray:
-        return self.plant.contact_force(self._state)
+        if self._lam is None:
+            self._lam = self.plant.contact_force(self._state)
+        return self._lam
 
     def hold(self, torque: np.ndarray) -> PlantState:
-        self._state = self.plant.step(self._state, torque)  # a new state, RK4 with the torque held
-        return _copy(self._state)
+        self._state = self.plant.step(self._state, torque)
+        self._lam = None
+        return self._state
 
     def constraint_violation(self) -> float:
         return self.plant.constraint_violation(self._state)
