@@ -40,28 +40,6 @@ def mujoco_plant(setup, h_s=1e-3, **settings):
     return MujocoPlant.on_plane(setup.robot, setup.constraint, h_s, setup.state0, ContactSettings(**settings))
 
 
-def run_closed_loop(plant: SampledPlant, controller, steps: int) -> dict[str, np.ndarray]:
-    """Sample k: state and lambda_k to the controller, T_{k+1} held over [t_k, t_k+1] (simulate()'s order)."""
-    out = {
-        k: np.zeros((steps, plant.n if k in ("theta", "psi", "torque") else 1))
-        for k in ("theta", "psi", "torque", "lam")
-    }
-    out["y"] = np.zeros((steps, plant.n - plant.m))
-    out["gap"] = np.zeros(steps)
-    s = plant.state
-    controller.reset(s.t_s, s.theta, s.theta_dot, plant.contact_force())
-    for k in range(steps):
-        s = plant.state
-        lam = plant.contact_force()
-        res = controller.step(k, s.t_s, s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
-        out["theta"][k], out["psi"][k], out["torque"][k], out["lam"][k] = s.theta, s.psi, res.torque, lam
-        out["y"][k] = res.y
-        out["gap"][k] = plant.constraint_violation()
-        if k + 1 < steps:
-            plant.hold(res.torque)
-    return out
-
-
 # -- the model --------------------------------------------------------------------------------------------
 
 
@@ -248,7 +226,7 @@ def test_open_loop_same_torques_give_the_same_motion_and_force(
 
 
 @pytest.fixture(scope="module")
-def closed_loops(ideal_setup):
+def closed_loops(ideal_setup, run_closed_loop):
     params, setup = ideal_setup
     reference = simulate("ideal", {"flexjoint_plant": {"duration_s": CLOSED_LOOP_S}})
     steps = len(reference.t)
