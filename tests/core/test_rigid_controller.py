@@ -3,9 +3,11 @@
 Findings these tests hold (1 s `ideal` references, h = 1 ms, alpha = 50 rad/s, k_f = 0.5):
 - on the paper's joints (K = 5000 N m/rad, no damping) the rigid controller loses stability (torque above
   1e4 N m at t = 0.115 s);
-- with critically damped joints (D = 2 sqrt(K I)) it tracks: y within 1.1 mm and lambda within 8.2 N of the
-  references after 0.1 s (the flexible controller on the undamped joints: 1.2 mm and 0.067 N);
-- with motor-side feedback (psi) it sees neither the spring deflection nor the link: 15 mm and 39 N.
+- with critically damped joints (D = 2 sqrt(K I)) it tracks: y within 0.42 mm and lambda within 8.2 N of the
+  references after 0.2 s (the flexible controller on the undamped joints: 0.48 mm and 0.067 N): position
+  as good, force errors 100 times larger;
+- with motor-side feedback (psi) it does not see the spring deflections: 15 mm and 39 N.
+Before t = 0.2 s both controllers are still removing the 4 cm between the initial end point and y^d(0).
 """
 
 import dataclasses
@@ -63,10 +65,10 @@ def run(robot: RobotModel, feedback: str = "link", steps: int = STEPS):
 
 def test_rigid_controller_tracks_the_paper_references_on_critically_damped_joints():
     t, y_err, f_err, torque = run(damped(paper_3r(), 1.0))
-    late = t >= 0.1  # after the start: y^d(0) is 4 cm from the initial end point, a step for a PD
+    late = t >= 0.2  # after the start: y^d(0) is 4 cm from the initial end point, a step for a PD
     print(f"rigid, damped joints: y {y_err[late].max():.2e} m, lambda {f_err[late].max():.2f} N")
     assert np.isfinite(torque).all() and torque.max() < 400.0
-    assert y_err[late].max() < 3e-3
+    assert y_err[late].max() < 1e-3
     assert f_err[late].max() < 20.0
     assert y_err[-1] < 1e-6 and f_err[-1] < 1e-3  # at rest at the end: no steady-state error
 
@@ -83,7 +85,7 @@ def test_motor_side_feedback_tracks_worse_than_link_side():
     robot = damped(paper_3r(), 1.0)
     t, y_link, f_link, _ = run(robot, "link")
     _, y_motor, f_motor, _ = run(robot, "motor")
-    late = t >= 0.1
+    late = t >= 0.2
     print(f"rigid, motor feedback: y {y_motor[late].max():.2e} m, lambda {f_motor[late].max():.2f} N")
     assert y_motor[late].max() > 5.0 * y_link[late].max()
     assert f_motor[late].max() > 2.0 * f_link[late].max()
