@@ -100,7 +100,8 @@ class MujocoPlant:
         self._rotor_v = np.array([joint_index(rotor_joint_name(j), "dofadr") for j in names])
         self._site = int(model.site(END_POINT_SITE).id)
         self._geoms = {int(model.geom(PLANE_GEOM).id), int(model.geom(CONTACT_GEOM).id)}
-        self._wrench = np.zeros(6)
+        self._wrench = np.zeros(6)  # the contact wrench summed over contacts, contact frame
+        self._contact_wrench = np.zeros(6)
         self._lambda = np.zeros(1)
         self._step = 0
         self._t0_s = 0.0
@@ -202,13 +203,12 @@ class MujocoPlant:
         """Sum the plane-sphere contact wrench (contact frame: normal first, positive pushing apart)."""
         model, d = self.model, self.data
         self._lambda[0] = 0.0
-        tangential = np.zeros(2)
-        wrench = self._wrench
-        for i in range(d.ncon):
+        total, wrench = self._wrench, self._contact_wrench
+        total[:] = 0.0
+        for i in range(d.ncon):  # at most one: the plane-sphere pair is the only collision
             c = d.contact[i]
             if {int(c.geom1), int(c.geom2)} != self._geoms:
                 continue
             mujoco.mj_contactForce(model, d, i, wrench)
-            self._lambda[0] += wrench[0]  # normal force on the end point along -n: eq (30)'s lambda
-            tangential += wrench[1:3]
-        wrench[1:3] = tangential
+            total += wrench
+        self._lambda[0] = total[0]  # normal force on the end point along -n: eq (30)'s lambda
