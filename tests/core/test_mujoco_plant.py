@@ -182,6 +182,30 @@ def test_pressing_into_the_plane_gives_a_positive_lambda_and_pulling_away_none(i
             assert mj.gap_m() < -1e-6
 
 
+@pytest.mark.parametrize("mu", [0.1, 0.3])
+def test_friction_stays_in_the_coulomb_cone_and_is_absent_without_it(ideal_setup, mu):
+    """Pressed (20 N) and pushed along the plane (2 N): the elliptic cone's friction is at most mu lambda,
+    and equal to it while sliding; condim 1 has none. (Open loop, the undamped arm bounces on the plane: the
+    contact opens and closes; only samples in contact count.)"""
+    _, setup = ideal_setup
+    robot, theta0 = setup.robot, setup.state0.theta
+    J = robot.point_kinematics(theta0, np.zeros(3)).J
+    torque = robot.gravity(theta0) + J.T @ np.array([20.0, 0.0, 2.0])
+    rough = mujoco_plant(setup, condim=3, friction=(mu, 0.0, 0.0), cone="elliptic")
+    smooth = mujoco_plant(setup)
+    ratios = []
+    for _ in range(50):
+        rough.hold(torque)
+        smooth.hold(torque)
+        lam = rough.contact_force()[0]
+        if lam > 1.0:
+            ratios.append(float(np.linalg.norm(rough.friction_force())) / lam)
+        assert np.array_equal(smooth.friction_force(), np.zeros(2))
+    assert len(ratios) > 10
+    assert max(ratios) <= mu * (1.0 + 1e-9)
+    assert max(ratios) > 0.99 * mu  # sliding: the friction reaches the cone
+
+
 # -- open loop ---------------------------------------------------------------------------------------------
 
 
