@@ -297,6 +297,32 @@ def test_ideal_scenario_on_mujoco_agrees_with_eq30_while_in_contact(closed_loops
     assert np.abs(f_err_mj - f_err_eq30)[in_phase].max() < 0.05  # force error: the same to 0.05 N
 
 
+def test_a_stiffer_contact_and_rk4_bring_the_plants_closer(ideal_setup, closed_loops, run_closed_loop):
+    """RK4 at 1/8 ms with a 1/4 ms contact time constant: the differences shrink to 6e-7 rad, 0.003 N and
+    0.23 N m (measured, 0 - 0.6 s): they come from the contact compliance and the integrator."""
+    params, setup = ideal_setup
+    reference, _, default = closed_loops
+    cp, tp = params["flexjoint_controller"], params["flexjoint_trajectory"]
+    in_phase = reference.t <= 0.6
+    steps = int(np.count_nonzero(in_phase))
+    plant = mujoco_plant(setup, integrator="RK4", timestep_s=0.000125, solref=(0.00025, 1.0))
+    fine = run_closed_loop(plant, build_controller(cp, build_trajectory(tp)), steps)
+    diffs = {}
+    for name, run in (("default", default), ("fine", fine)):
+        diffs[name] = (
+            np.abs(run["theta"][:steps] - reference.theta[:steps]).max(),
+            np.abs(run["lam"][:steps, 0] - reference.contact_force[:steps, 0]).max(),
+            np.abs(run["torque"][:steps] - reference.torque[:steps]).max(),
+        )
+    print(
+        "closed loop 0-0.6 s, fine: theta {:.2e} rad, lambda {:.4f} N, torque {:.3f} N m".format(
+            *diffs["fine"]
+        )
+    )
+    assert diffs["fine"][0] < 2e-6 and diffs["fine"][1] < 0.01 and diffs["fine"][2] < 0.5
+    assert all(f < d for f, d in zip(diffs["fine"], diffs["default"], strict=True))
+
+
 def test_with_the_desired_force_back_at_zero_the_end_point_leaves_the_surface(closed_loops):
     """Unilateral contact: once lambda^d = 0 (t > 0.6 s) MuJoCo's surface cannot hold the end point, which
     nothing else steers along the normal, while eq (30)'s bilateral constraint keeps |g| at ~0."""
