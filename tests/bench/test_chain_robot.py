@@ -53,7 +53,7 @@ def test_joint_coordinates_task_selects_joint_angles(tmp_path):
     assert np.array_equal(terms.value, theta[[3, 5]])
     assert np.array_equal(terms.jac, np.eye(6)[[3, 5]])
     assert not terms.rate.any() and not terms.jac_dot.any() and not terms.rate_dot.any()
-    with pytest.raises(TypeError):
+    with pytest.raises(ValueError, match="3 joints, built for 6"):  # kinematics of another robot
         task.evaluate(paper_3r().point_kinematics(np.zeros(3), np.zeros(3)), 0.0)
     for bad in ([6], [1, 1], [-1]):
         with pytest.raises(ConfigError):

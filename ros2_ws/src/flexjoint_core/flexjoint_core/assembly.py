@@ -18,21 +18,56 @@ from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsCo
 from .exceptions import ConfigError
 from .gains import Gains
 from .plant import FlexJointPlant, PlantState, static_equilibrium
+from .robot_files import resolve_robot_file
 from .robot_model import RobotModel, load_robot
-from .surfaces import MapTerms, PlaneConstraint, PlaneCoordinatesTask
+from .surface_assembly import SURFACE_TOLERANCE_M, build_constraint, build_task, check_start, tangent_basis
+from .surfaces import MapTerms
 from .trajectory import HybridTrajectory, paper_trajectory
+from .trajectory_assembly import segments_trajectory
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
 DEFAULT_URDF = ROBOTS_DIR / "paper_3r.urdf"
 DEFAULT_FLEXIBILITY = ROBOTS_DIR / "paper_3r_flexibility.yaml"
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-SURFACE_TOLERANCE_M = 1e-6  # |g(theta_0)| above this: the initial pose is off the constraint surface
+__all__ = [
+    "SURFACE_TOLERANCE_M",
+    "PlantSetup",
+    "build_controller",
+    "build_gains",
+    "build_plant",
+    "build_robot",
+    "build_surface",
+    "build_trajectory",
+    "initial_pose",
+    "locked_joints",
+    "motion_start",
+    "robot_files",
+]
 
 
 def robot_files(params: dict[str, Any]) -> tuple[Path, Path]:
-    urdf = Path(params["robot.urdf_path"]) if params["robot.urdf_path"] else DEFAULT_URDF
-    flex = Path(params["robot.flexibility_path"]) if params["robot.flexibility_path"] else DEFAULT_FLEXIBILITY
-    return urdf, flex
+    """The URDF and flexibility YAML the parameters name (prefixes resolved: robot_files.resolve_robot_file);
+    empty names: the packaged 3R."""
+    urdf, flex = params["robot.urdf_path"], params["robot.flexibility_path"]
+    return (
+        resolve_robot_file(urdf, "robot.urdf_path") if urdf else DEFAULT_URDF,
+        resolve_robot_file(flex, "robot.flexibility_path") if flex else DEFAULT_FLEXIBILITY,
+    )
+
+
+def locked_joints(params: dict[str, Any]) -> dict[str, float]:
+    """{joint name: position} of `robot.locked_joints` / `robot.locked_positions` ([""]: none)."""
+    names = [v for v in params["robot.locked_joints"] if v]
+    positions = params["robot.locked_positions"]
+    if not names:
+        return {}
+    if len(positions) not in (1, len(names)):
+        raise ConfigError(
+            "robot.locked_positions", positions, f"1 or {len(names)} values (robot.locked_joints)"
+        )
+    if len(set(names)) != len(names):
+        raise ConfigError("robot.locked_joints", names, "each joint once")
+    return dict(zip(names, np.broadcast_to(positions, (len(names),)).tolist(), strict=True))
 
 
 def _flexibility_doc(path: Path) -> dict[str, Any]:
@@ -51,15 +86,25 @@ def build_robot(
     params: dict[str, Any], *, mass_scale=1.0, stiffness_scale=1.0, rotor_inertia_scale=1.0
 ) -> RobotModel:
     urdf, flex = robot_files(params)
-    frame = _flexibility_doc(flex).get("end_effector_frame", "end_effector")
-    return load_robot(
-        urdf,
-        flex,
-        end_effector_frame=frame,
-        mass_scale=mass_scale,
-        stiffness_scale=stiffness_scale,
-        rotor_inertia_scale=rotor_inertia_scale,
+    frame = params["robot.end_effector_frame"] or _flexibility_doc(flex).get(
+        "end_effector_frame", "end_effector"
     )
+    try:
+        return load_robot(
+            urdf,
+            flex,
+            end_effector_frame=frame,
+            locked_joints=locked_joints(params),
+            mass_scale=mass_scale,
+            stiffness_scale=stiffness_scale,
+            rotor_inertia_scale=rotor_inertia_scale,
+        )
+    except ConfigError as exc:  # the two robot arguments that are node parameters
+        if exc.field == "end_effector_frame" and params["robot.end_effector_frame"]:
+            raise ConfigError("robot.end_effector_frame", exc.value, exc.accepted) from None
+        if exc.field.startswith("locked_joints."):
+            raise ConfigError("robot.locked_joints", exc.value, exc.accepted) from None
+        raise
 
 
 def initial_pose(params: dict[str, Any], robot: RobotModel) -> np.ndarray:
@@ -79,53 +124,32 @@ def initial_pose(params: dict[str, Any], robot: RobotModel) -> np.ndarray:
 
 
 def build_surface(params: dict[str, Any], robot: RobotModel, theta0: np.ndarray):
-    """(constraint, task): the plane n.x = offset + rate t with y its tangent coordinates (the paper's case;
-    the core's surfaces module has more, e.g. SphereConstraint, for code that builds its own).
-    A NaN offset puts the plane through the initial end point.
-
-    Refuses an initial pose off the surface (|g| > SURFACE_TOLERANCE_M).
-    """
+    """(constraint, task) of `constraint.*` and `task.*` (surface_assembly), checked at the initial pose:
+    refuses a pose off the surface, a task of dimension other than n - m and a singular [E; P]."""
     kin0 = robot.point_kinematics(theta0, np.zeros(robot.n))
-    x0 = kin0.x.copy()
-    if robot.n != 3:
-        raise ConfigError(
-            "robot.urdf_path", robot.n, "3 joints (a point contact on a plane: x is the end point)"
-        )
-    normal = np.asarray(params["constraint.normal"], dtype=float)
-    if normal.shape != (3,) or not np.linalg.norm(normal) > 0:
-        raise ConfigError("constraint.normal", normal.tolist(), "3 numbers, not all zero")
-    normal = normal / np.linalg.norm(normal)
-    offset = params["constraint.offset_m"]
-    if math.isnan(offset):
-        offset = float(normal @ x0)
-    constraint = PlaneConstraint(normal, offset, params["constraint.offset_rate_m_s"])
-    task = PlaneCoordinatesTask(_tangent_basis(normal))
-    gap = float(np.max(np.abs(constraint.evaluate(kin0, 0.0, MapTerms.empty(constraint.m, robot.n)).value)))
-    if gap > SURFACE_TOLERANCE_M:
-        raise ConfigError(
-            "initial_pose_deg",
-            np.degrees(theta0).round(4).tolist(),
-            f"a pose on the constraint surface (|g| = {gap:.3g} m > {SURFACE_TOLERANCE_M:g} m)",
-        )
+    constraint = build_constraint(params, kin0.x)
+    check_start(constraint, None, kin0, theta0, params)  # off the surface: named before the task
+    task = build_task(params, robot, constraint.m, kin0)
+    check_start(constraint, task, kin0, theta0, params)
     return constraint, task
 
 
-def _tangent_basis(normal: np.ndarray) -> np.ndarray:
-    """Orthonormal tangent basis (3, 2) of a plane; for n = +-x it is (e_y, e_z), the paper's y = (x2, x3)."""
-    candidates = np.eye(3)
-    t1 = None
-    for c in candidates:
-        v = c - (c @ normal) * normal
-        if np.linalg.norm(v) > 1e-6:
-            t1 = v / np.linalg.norm(v)
-            break
-    t2 = np.cross(normal, t1)
-    t2 /= np.linalg.norm(t2)
-    # orient so that for n = (1, 0, 0): t1 = e_y, t2 = e_z
-    return np.column_stack([t1, t2])
+_tangent_basis = tangent_basis  # former name
 
 
-def build_trajectory(params: dict[str, Any]) -> HybridTrajectory:
+def motion_start(task, robot: RobotModel, theta0: np.ndarray) -> np.ndarray:
+    """y at the initial pose (at rest): the value a NaN `trajectory.motion.start_values` entry takes."""
+    kin0 = robot.point_kinematics(theta0, np.zeros(robot.n))
+    return task.evaluate(kin0, 0.0, MapTerms.empty(task.dim, robot.n)).value.copy()
+
+
+def build_trajectory(
+    params: dict[str, Any], *, motion_start: np.ndarray | None = None, force_dim: int | None = None
+) -> HybridTrajectory:
+    """The desired trajectory: `paper` (section 4) or `segments` (trajectory_assembly; motion_start is y at
+    the initial pose, for NaN start values, and force_dim is m)."""
+    if params["trajectory.kind"] == "segments":
+        return segments_trajectory(params, motion_start=motion_start, force_dim=force_dim)
     return paper_trajectory(
         T1=params["trajectory.t1_s"],
         T=params["trajectory.t_s"],

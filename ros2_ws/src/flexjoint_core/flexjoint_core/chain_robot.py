@@ -16,9 +16,9 @@ k = 5000 N m/rad, no damping, gear ratio 100, rotor inertias 4e-5 kg m^2 (joint 
 
 Set-up of the scaling scenario (`chain_setup`): one contact constraint, the plane x1 = x1_0 through the end
 point at the initial pose, and n - 1 task coordinates: the end point's 2 plane coordinates (x2, x3) and the
-joint angles theta_4 .. theta_n (`surfaces.JointCoordinatesTask`, which needs kinematics that carry theta:
-`ChainRobotModel`). The desired motion: the joint coordinates held at their initial values, a small
-cycloidal move along the plane, and the contact force rising on a cycloid to a constant.
+joint angles theta_4 .. theta_n (`surfaces.JointCoordinatesTask`). The desired motion: the joint
+coordinates held at their initial values, a small cycloidal move along the plane, and the contact force
+rising on a cycloid to a constant.
 """
 
 from __future__ import annotations
@@ -231,32 +231,19 @@ def write_chain(spec: ChainSpec, directory: str | Path) -> tuple[Path, Path]:
     return urdf, flex
 
 
-@dataclass(frozen=True)
-class JointStateKinematics(PointKinematics):
-    """End point kinematics plus the joint state they were computed at (for joint-coordinate tasks).
-
-    Attributes (beyond PointKinematics): theta (n,) [rad], theta_dot (n,) [rad/s], copies.
-    """
-
-    theta: np.ndarray
-    theta_dot: np.ndarray
+JointStateKinematics = PointKinematics
+"""Former name of the kinematics that carry theta: every RobotModel's point_kinematics now do."""
 
 
 class ChainRobotModel(RobotModel):
-    """A RobotModel whose point_kinematics also carry theta and theta_dot (JointStateKinematics), so that
-    tasks may use joint coordinates (surfaces.JointCoordinatesTask)."""
+    """A RobotModel built from a generated chain. Its point_kinematics are RobotModel's (they carry theta,
+    so tasks may use joint coordinates); the class stays for the callers that name it."""
 
     @classmethod
     def from_model(cls, robot: RobotModel) -> ChainRobotModel:
         """The same robot (Pinocchio model shared, new data) as a ChainRobotModel."""
         return cls(
             robot.pin_model, robot.flexibility, robot.end_effector_frame, initial_pose=robot.initial_pose
-        )
-
-    def point_kinematics(self, theta: np.ndarray, theta_dot: np.ndarray) -> JointStateKinematics:
-        kin = super().point_kinematics(theta, theta_dot)
-        return JointStateKinematics(
-            kin.x, kin.x_dot, kin.J, kin.J_dot, np.array(theta, dtype=float), np.array(theta_dot, dtype=float)
         )
 
 

@@ -42,6 +42,8 @@ class ParamSpec:
         kind = type(self.default).__name__ if not isinstance(self.default, list) else "list of numbers"
         if isinstance(self.default, list) and self.default and isinstance(self.default[0], str):
             kind = "list of strings"
+        elif isinstance(self.default, list) and self.default and isinstance(self.default[0], int):
+            kind = "list of integers"
         return f"{kind} " + " and ".join(parts) if parts else kind
 
 
@@ -62,7 +64,30 @@ COMMON = (
         hi=360.0,
         allow_nan=True,
     ),
-    _p("constraint.type", "plane", "contact surface g(x, t) = 0", choices=("plane",)),
+    _p(
+        "robot.end_effector_frame",
+        "",
+        "frame whose origin is the end point (URDF link or joint name); empty: the flexibility YAML's",
+    ),
+    _p(
+        "robot.locked_joints",
+        [""],
+        'URDF joints fixed at robot.locked_positions before anything else (e.g. gripper fingers); [""]: none',
+    ),
+    _p(
+        "robot.locked_positions",
+        [0.0],
+        "positions of robot.locked_joints [rad or m], one value or one per locked joint",
+        lo=-1e3,
+        hi=1e3,
+    ),
+    _p(
+        "constraint.type",
+        "plane",
+        "contact surface g(x, t) = 0: plane n.x = d, moving_plane n.x = d + rate t, sphere |x - c| = r, "
+        "cylinder |(x - c) x a| = r",
+        choices=("plane", "moving_plane", "sphere", "cylinder"),
+    ),
     _p("constraint.normal", [1.0, 0.0, 0.0], "plane normal n (world frame), normalised", lo=-1e6, hi=1e6),
     _p(
         "constraint.offset_m",
@@ -73,6 +98,62 @@ COMMON = (
         allow_nan=True,
     ),
     _p("constraint.offset_rate_m_s", 0.0, "plane velocity along n [m/s] (a moving plane)", lo=-10.0, hi=10.0),
+    _p(
+        "constraint.center_m",
+        [float("nan")],
+        "sphere centre c, or a point c of the cylinder's axis [m] (world frame)",
+        lo=-1e3,
+        hi=1e3,
+        allow_nan=True,
+    ),
+    _p(
+        "constraint.axis",
+        [0.0, 0.0, 1.0],
+        "cylinder axis direction a (world frame), normalised",
+        lo=-1e6,
+        hi=1e6,
+    ),
+    _p(
+        "constraint.radius_m",
+        float("nan"),
+        "sphere or cylinder radius r [m]; nan: through the initial end point",
+        lo=0.0,
+        lo_open=True,
+        hi=1e3,
+        allow_nan=True,
+    ),
+    _p(
+        "task.coordinates",
+        ["plane"],
+        "motion coordinates y, stacked in this order: plane (end point along task.plane_basis), "
+        "orientation (tool orientation, task.orientation.*), joints (task.joints); n - m in all",
+        choices=("plane", "orientation", "joints"),
+    ),
+    _p(
+        "task.plane_basis",
+        [float("nan")],
+        "end point directions (world), 3 numbers per coordinate, orthonormal; [nan]: the plane's "
+        "tangent basis",
+        lo=-1.0,
+        hi=1.0,
+        allow_nan=True,
+    ),
+    _p(
+        "task.orientation.components",
+        ["x", "y", "z"],
+        "orientation coordinates kept: rotations about the reference frame's x, y, z axes",
+        choices=("x", "y", "z"),
+    ),
+    _p(
+        "task.orientation.reference_rpy_deg",
+        [float("nan")],
+        "reference tool orientation (roll, pitch, yaw) [deg], world frame; [nan]: the orientation at the "
+        "initial pose",
+        lo=-360.0,
+        hi=360.0,
+        allow_nan=True,
+    ),
+    _p("task.joints", [""], 'URDF joints whose angles are motion coordinates (redundancy); [""]: none'),
 )
 
 PLANT = COMMON + (
@@ -174,8 +255,60 @@ CONTROLLER = COMMON + (
     ),
 )
 
+_SEGMENT_KINDS = ("constant", "cycloidal")
+
+
+def _channel_specs(kind: str, unit: str, start_default: list[float], start_doc: str) -> tuple[ParamSpec, ...]:
+    """trajectory.<kind>.*: per-channel start values and the segments of every channel as parallel arrays."""
+    pre = f"trajectory.{kind}"
+    return (
+        _p(f"{pre}.start_values", start_default, start_doc, lo=-1e5, hi=1e5, allow_nan=True),
+        _p(
+            f"{pre}.segment_channels",
+            [-1],
+            f"segments (kind=segments): the {kind} channel (index 0, 1, ...) of each segment; a channel's "
+            "segments follow each other from t = 0 in the order listed, and it holds its last value after "
+            "them; [-1]: no segments (every channel holds its start value)",
+            lo=-1,
+            hi=1000,
+        ),
+        _p(f"{pre}.segment_kinds", [""], "kind of each segment", choices=("",) + _SEGMENT_KINDS),
+        _p(
+            f"{pre}.segment_durations_s",
+            [float("nan")],
+            "duration of each segment [s]",
+            lo=0.0,
+            lo_open=True,
+            hi=3600.0,
+            allow_nan=True,
+        ),
+        _p(
+            f"{pre}.segment_deltas",
+            [float("nan")],
+            f"change of the value over each segment [{unit}] (0 for a constant segment)",
+            lo=-1e5,
+            hi=1e5,
+            allow_nan=True,
+        ),
+    )
+
+
 TRAJECTORY = (
-    _p("trajectory.kind", "paper", "desired trajectory family", choices=("paper",)),
+    _p(
+        "trajectory.kind",
+        "paper",
+        "desired trajectory family: paper (section 4, trajectory.t1_s ...), segments (trajectory.motion.*, "
+        "trajectory.force.*)",
+        choices=("paper", "segments"),
+    ),
+    *_channel_specs(
+        "motion",
+        "m, rad or 1",
+        [float("nan")],
+        "y^d at t = 0, one value or one per motion coordinate; nan: the coordinate's value at the "
+        "initial pose",
+    ),
+    *_channel_specs("force", "N", [0.0], "lambda^d at t = 0 [N], one value or one per constraint"),
     _p("trajectory.t1_s", 0.05, "force rise period T1 [s]", lo=0.0, lo_open=True, hi=100.0),
     _p("trajectory.t_s", 0.5, "deployment motion period T [s]", lo=0.0, lo_open=True, hi=100.0),
     _p("trajectory.t2_s", 0.05, "force return period T2 [s]", lo=0.0, lo_open=True, hi=100.0),
@@ -210,6 +343,19 @@ def _check_number(spec: ParamSpec, name: str, v: Any) -> float:
     return v
 
 
+def _check_integer(spec: ParamSpec, name: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ConfigError(name, v, spec.accepted)
+    _check_number(spec, name, v)
+    return v
+
+
+def _check_string(spec: ParamSpec, name: str, v: Any) -> str:
+    if not isinstance(v, str) or (spec.choices and v not in spec.choices):
+        raise ConfigError(name, v, spec.accepted)
+    return v
+
+
 def validate(table: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> dict[str, Any]:
     """Defaults overlaid with `values`, each checked against its spec. Unknown names are refused."""
     specs = {s.name: s for s in table}
@@ -237,7 +383,12 @@ def validate(table: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> dict[st
         elif isinstance(d, list):
             if not isinstance(v, (list, tuple)) or len(v) == 0:
                 raise ConfigError(name, v, "non-empty " + spec.accepted)
-            v = [_check_number(spec, f"{name}[{i}]", x) for i, x in enumerate(v)]
+            if d and isinstance(d[0], str):
+                v = [_check_string(spec, f"{name}[{i}]", x) for i, x in enumerate(v)]
+            elif d and isinstance(d[0], int):
+                v = [_check_integer(spec, f"{name}[{i}]", x) for i, x in enumerate(v)]
+            else:
+                v = [_check_number(spec, f"{name}[{i}]", x) for i, x in enumerate(v)]
         out[name] = v
     return out
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -28,6 +29,7 @@ import pinocchio as pin
 import yaml
 
 from .exceptions import ConfigError
+from .robot_files import lock_joints
 
 __all__ = [
     "PAPER_3R_FLEXIBILITY",
@@ -82,21 +84,37 @@ class JointFlexibility:
     gear_ratio: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PointKinematics:
-    """End point of the robot and its first-order kinematics, in the world frame.
+    """End-effector frame state and its first-order kinematics, in the world frame.
+
+    What the maps of surfaces.py and orientation.py need: the end point, the tool rotation, the joint
+    state, and the translational and angular Jacobians with their time variation (Pinocchio frame
+    Jacobian, LOCAL_WORLD_ALIGNED: rows 0:3 translational, 3:6 angular, both in world axes). Treat it as
+    read-only (a plain slotted dataclass: it is built per iterate of eq (29), where a frozen one costs ~10 us);
+    theta and theta_dot are the caller's arrays, not copies.
 
     Attributes:
         x: (3,) end point position [m].
         x_dot: (3,) end point velocity [m/s], J theta_dot.
-        J: (3, n) translational Jacobian of the end point [m/rad] (LOCAL_WORLD_ALIGNED rows 0:3).
+        J: (3, n) translational Jacobian of the end point [m/rad].
         J_dot: (3, n) its time derivative along theta_dot [m/(rad s)]; x_dd = J theta_dd + J_dot theta_dot.
+        theta: (n,) joint angles [rad] the kinematics were computed at.
+        theta_dot: (n,) joint rates [rad/s].
+        R: (3, 3) rotation of the end-effector frame in the world (columns: the frame's axes in world axes).
+        J_w: (3, n) angular Jacobian [1]: w = J_w theta_dot, the frame's angular velocity in world axes.
+        J_w_dot: (3, n) its time derivative [1/s]; w_dot = J_w theta_dd + J_w_dot theta_dot.
     """
 
     x: np.ndarray
     x_dot: np.ndarray
     J: np.ndarray
     J_dot: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    R: np.ndarray
+    J_w: np.ndarray
+    J_w_dot: np.ndarray
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -170,15 +188,25 @@ class RobotModel:
 
     # -- kinematics -------------------------------------------------------------------------------------
     def point_kinematics(self, theta: np.ndarray, theta_dot: np.ndarray) -> PointKinematics:
-        """End point x = phi(theta), x_dot, J and J_dot, all in the world frame (see PointKinematics)."""
+        """End-effector frame state at (theta, theta_dot), all in the world frame (see PointKinematics)."""
         model, data, fid = self.pin_model, self.pin_data, self._frame_id
         # forward kinematics with velocities, joint Jacobians data.J and their time variation data.dJ
         pin.computeJointJacobiansTimeVariation(model, data, theta, theta_dot)
-        pin.updateFramePlacement(model, data, fid)
-        J = pin.getFrameJacobian(model, data, fid, self._lwa)[:3]
-        J_dot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[:3]
-        x = data.oMf[fid].translation.copy()  # the attribute is a view into data
-        return PointKinematics(x, J @ theta_dot, J, J_dot)
+        placement = pin.updateFramePlacement(model, data, fid)  # a view into data: copy what is kept
+        J6 = pin.getFrameJacobian(model, data, fid, self._lwa)  # (6, n), fresh
+        J6_dot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)
+        J = J6[:3]
+        return PointKinematics(
+            placement.translation.copy(),
+            J @ theta_dot,
+            J,
+            J6_dot[:3],
+            theta,
+            theta_dot,
+            placement.rotation.copy(),
+            J6[3:],
+            J6_dot[3:],
+        )
 
     def point_jacobians(
         self, theta: np.ndarray, theta_dot: np.ndarray
@@ -253,7 +281,7 @@ def _vector(field: str, value: object, length: int) -> np.ndarray:
     return np.array([_number(f"{field}[{i}]", v) for i, v in enumerate(value)])
 
 
-def _load_urdf(urdf_path: str | os.PathLike) -> pin.Model:
+def _load_urdf(urdf_path: str | os.PathLike, locked_joints: Mapping[str, float] | None = None) -> pin.Model:
     path = Path(urdf_path)
     if not path.is_file():
         raise ConfigError("urdf_path", str(urdf_path), "an existing URDF file")
@@ -262,6 +290,7 @@ def _load_urdf(urdf_path: str | os.PathLike) -> pin.Model:
         model = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError) as exc:
         raise ConfigError("urdf_path", str(urdf_path), f"a well-formed URDF ({exc})") from None
+    model = lock_joints(model, locked_joints or {})
     if model.njoints < 2:
         raise ConfigError("urdf_path", str(urdf_path), "a URDF with at least one movable joint")
     for name, joint in zip(model.names[1:], model.joints[1:], strict=True):
@@ -387,6 +416,7 @@ def load_robot(
     flexibility_yaml_path: str | os.PathLike,
     *,
     end_effector_frame: str | None = None,
+    locked_joints: Mapping[str, float] | None = None,
     mass_scale: float = 1.0,
     stiffness_scale: float = 1.0,
     rotor_inertia_scale: float = 1.0,
@@ -398,6 +428,8 @@ def load_robot(
         flexibility_yaml_path: flexibility YAML with one entry per URDF joint, gravity and optionally
             end_effector_frame and initial_pose_deg.
         end_effector_frame: frame whose origin is the end point; None takes the YAML's end_effector_frame.
+        locked_joints: {URDF joint name: position [rad or m]} fixed before anything else (e.g. a gripper's
+            fingers, robot_files.lock_joints); the flexibility YAML then lists the remaining joints only.
         mass_scale: factor (> 0) on every link's mass and rotational inertia (model error studies).
         stiffness_scale: factor (> 0) on every k_i.
         rotor_inertia_scale: factor (> 0) on every I_i^r.
@@ -410,7 +442,7 @@ def load_robot(
         "stiffness_scale": _number("stiffness_scale", stiffness_scale, positive=True),
         "rotor_inertia_scale": _number("rotor_inertia_scale", rotor_inertia_scale, positive=True),
     }
-    model = _load_urdf(urdf_path)
+    model = _load_urdf(urdf_path, locked_joints)
     doc = _load_yaml(flexibility_yaml_path)
     joint_names = tuple(model.names[1:])
     n = model.nv

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from . import parameters
-from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory
+from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory, motion_start
+from .surface_assembly import task_row_kinds
 
 
 @dataclass
@@ -78,7 +79,8 @@ def simulate(
     params = load_params(name_or_path, overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
-    trajectory = build_trajectory(tp)
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)  # for NaN start values (kind segments)
+    trajectory = build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
     controller = build_controller(cp, trajectory)
     plant, state = setup.plant, setup.state0
     n, m = setup.robot.n, setup.constraint.m
@@ -144,6 +146,8 @@ def simulate(
         "wall_time_s": wall,
         "iteration_histogram": dict(sorted(controller.iteration_counts.items())),
         "joint_names": list(setup.robot.joint_names),
+        "task_rows": list(task_row_kinds(controller.task)),
+        "boundaries_s": sorted({b for p in (*trajectory.motion, *trajectory.force) for b in p.boundaries}),
     }
     return SimulationResult(
         t=t,

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ConstraintModel",
+    "CylinderConstraint",
     "JointCoordinatesTask",
     "MapTerms",
     "PlaneConstraint",
@@ -204,6 +205,54 @@ class SphereConstraint:
         return out
 
 
+class CylinderConstraint:
+    """Cylinder |(x - c) x a| = radius on which the end point must stay (m = 1): axis through c along a.
+
+    With q = (I - a a^T)(x - c) the end point's offset from the axis, rho = |q| = |(x - c) x a| and
+    u = q / rho (radial unit vector, u . a = 0):
+        g = rho - R;  E = u^T J;  G = 0;
+        E_dot = u_dot^T J + u^T J_dot,  u_dot = (I - u u^T) q_dot / rho,  q_dot = (I - a a^T) x_dot;
+        G_dot = 0.
+    g > 0 outside; the surface pushes the end point with -u lambda [N].
+
+    Args:
+        center_m: a point c (3,) of the axis [m], world frame.
+        axis: axis direction a (3,), unit (|a| = 1 within 1e-9).
+        radius_m: radius R > 0 [m].
+    """
+
+    m = 1
+
+    def __init__(self, center_m, axis, radius_m: float) -> None:
+        c = _point("center_m", center_m)
+        a = _point("axis", axis)
+        if abs(float(np.linalg.norm(a)) - 1.0) > 1e-9:
+            raise ConfigError("axis", axis, "a unit vector (|a| = 1 within 1e-9)")
+        c.setflags(write=False)
+        a.setflags(write=False)
+        self.center_m = c
+        self.axis = a
+        self.radius_m = _finite("radius_m", radius_m, positive=True)
+
+    def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
+        out = _ensure(out, 1, kin.J.shape[1])
+        a = self.axis
+        d = kin.x - self.center_m
+        q = d - a * float(a @ d)
+        rho = math.sqrt(float(q @ q))
+        if not rho > 1e-12 * self.radius_m:
+            raise ValueError("CylinderConstraint: end point on the axis; the normal is undefined")
+        u = q / rho
+        q_dot = kin.x_dot - a * float(a @ kin.x_dot)
+        u_dot = (q_dot - u * float(u @ q_dot)) / rho
+        out.value[0] = rho - self.radius_m
+        np.dot(u, kin.J, out=out.jac[0])
+        out.rate[0] = 0.0
+        out.jac_dot[0] = u_dot @ kin.J + u @ kin.J_dot
+        out.rate_dot[0] = 0.0
+        return out
+
+
 class PlaneCoordinatesTask:
     """Task coordinates y = basis^T x: the end point's coordinates along orthonormal world directions.
 
@@ -274,9 +323,8 @@ class JointCoordinatesTask:
 
     P = unit rows (P[r, indices[r]] = 1);  H = 0;  P_dot = 0;  H_dot = 0.
 
-    The end point kinematics alone do not carry theta: `evaluate` needs a `kin` with a `theta` attribute (n,)
-    [rad], as the kinematics of `chain_robot.ChainRobotModel.point_kinematics` have. Not affine in the end
-    point, so a controller calls evaluate() for it (no `affine`).
+    Reads kin.theta (every RobotModel.point_kinematics carries it). Not affine in the end point, so a
+    controller calls evaluate() for it (no `affine`).
 
     Args:
         indices: joint indices (0-based, unique, in [0, n_joints)), one per coordinate; may be empty.
@@ -304,10 +352,10 @@ class JointCoordinatesTask:
         self.selection = P
 
     def evaluate(self, kin: PointKinematics, t: float, out: MapTerms | None = None) -> MapTerms:
-        theta = getattr(kin, "theta", None)
-        if theta is None:
-            raise TypeError(
-                "JointCoordinatesTask needs kinematics carrying theta (e.g. ChainRobotModel.point_kinematics)"
+        theta = kin.theta
+        if theta.shape != (self.n_joints,):
+            raise ValueError(
+                f"JointCoordinatesTask: kinematics of {theta.shape[0]} joints, built for {self.n_joints}"
             )
         out = _ensure(out, self.dim, kin.J.shape[1])
         np.take(theta, self.indices, out=out.value)
