@@ -9,11 +9,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
 import yaml
 
 from .exceptions import ConfigError, ConvergenceError
 from .simulation import scenario_names, simulate
+from .tracking_metrics import tracking_summary
 
 
 def _overrides(items: list[str]) -> dict:
@@ -34,6 +34,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="override a parameter"
     )
+    ap.add_argument(
+        "--window",
+        type=float,
+        default=0.15,
+        metavar="S",
+        help="report the errors over t >= S [s] (after the initial transient; default 0.15)",
+    )
     args = ap.parse_args(argv)
     try:
         res = simulate(args.scenario, _overrides(args.set))
@@ -42,18 +49,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out or f"results/sim/{res.meta['scenario'].split('/')[-1].removesuffix('.yaml')}.npz"
     res.save_npz(out)
-    e = np.linalg.norm(res.y_desired - res.y, axis=1)
-    ef = np.abs(res.lambda_desired - res.contact_force).max(axis=1)
-    late = res.t >= 0.15
+    summary = tracking_summary(res, args.window)
     print(
         f"{res.meta['scenario']}: {len(res.t)} samples, h = {res.meta['h_s'] * 1e3:g} ms, "
-        f"wall {res.meta['wall_time_s']:.2f} s\n"
-        f"  position error max (t >= 0.15 s) {e[late].max() * 1e3:.3f} mm, final {e[-1] * 1e3:.3f} mm\n"
-        f"  force error max (t >= 0.15 s) {ef[late].max():.3f} N, final {ef[-1]:.3f} N\n"
-        f"  |T| max {np.abs(res.torque).max():.1f} N m, iterations {res.meta['iteration_histogram']}\n"
-        f"  constraint drift max {res.constraint_violation_m.max():.2e} m\n"
-        f"  saved {out}"
+        f"wall {res.meta['wall_time_s']:.2f} s"
     )
+    print("\n".join(summary.lines()))
+    print(f"  saved {out}")
     return 0
 
 

@@ -91,7 +91,7 @@ class PointKinematics:
     What the maps of surfaces.py and orientation.py need: the end point, the tool rotation, the joint
     state, and the translational and angular Jacobians with their time variation (Pinocchio frame
     Jacobian, LOCAL_WORLD_ALIGNED: rows 0:3 translational, 3:6 angular, both in world axes). Treat it as
-    read-only (a plain slotted dataclass: it is built per iterate of eq (29), where a frozen one costs ~10 us);
+    read-only (a plain slotted dataclass: it is built per iterate of eq (29), a frozen one costs ~10 us);
     theta and theta_dot are the caller's arrays, not copies.
 
     Attributes:
@@ -296,7 +296,11 @@ def _load_urdf(urdf_path: str | os.PathLike, locked_joints: Mapping[str, float] 
     for name, joint in zip(model.names[1:], model.joints[1:], strict=True):
         kind = joint.shortname()
         if kind not in _REVOLUTE_JOINTS or joint.nq != 1 or joint.nv != 1:
-            raise ConfigError(f"urdf.joints.{name}", kind, "revolute 1-DoF joints only (URDF type revolute)")
+            raise ConfigError(
+                f"urdf.joints.{name}",
+                kind,
+                "revolute 1-DoF joints only (URDF type revolute; lock the others: locked_joints)",
+            )
     _check_finite_urdf(model, urdf_path)
     parsed_mass = sum(model.inertias[i].mass for i in range(model.njoints))  # the base's mass is in [0]
     if abs(parsed_mass - file_mass) > 1e-9 * max(1.0, file_mass):
