@@ -262,8 +262,13 @@ def test_nan_gain_refused():
 
 
 def test_singular_e_p_at_start_pose_refused():
-    """Arm stretched (theta3 = 0): J, hence [E; P], is singular (the plane passes through that pose)."""
+    """Arm stretched (theta3 = 0): J, hence [E; P], is singular (the plane passes through that pose): the
+    build refuses the initial pose, and a (re)start at such a state is refused by reset()."""
     params = load_params("ideal", {"flexjoint_controller": {"initial_pose_deg": [-30.0, 30.0, 0.0]}})
+    with pytest.raises(ConfigError) as info:
+        build_controller(params["flexjoint_controller"], build_trajectory(params["flexjoint_trajectory"]))
+    assert info.value.field == "initial_pose_deg" and "a regular pose" in str(info.value)
+    params = load_params("ideal")
     ctrl = build_controller(params["flexjoint_controller"], build_trajectory(params["flexjoint_trajectory"]))
     with pytest.raises(ConfigError) as info:
         ctrl.reset(0.0, np.radians([-30.0, 30.0, 0.0]), np.zeros(3), np.zeros(1))

@@ -121,8 +121,8 @@ def test_sphere_and_cylinder_through_the_initial_tool_tip():
         (
             "ur5_table",
             {"initial_pose_deg": [0.0, -60.0, 100.0, -130.0, 0.0, 0.0]},
-            "task.coordinates",
-            "nonsingular",
+            "initial_pose_deg",
+            "a regular pose: [E; P]",
         ),
         ("ur5_table", {"constraint__type": "sphere"}, "constraint.center_m", "3 finite numbers"),
         (

@@ -10,7 +10,7 @@ stacked in the order given; n - m coordinates in all. NaN offsets and radii put 
 end point at the initial pose.
 
 Refusals (ConfigError naming the parameter): a task whose dimension is not n - m, an unknown joint, an
-initial pose off the surface, [E; P] singular at the initial pose.
+initial pose off the surface or where [E; P] is singular (both named initial_pose_deg).
 """
 
 from __future__ import annotations
@@ -185,10 +185,10 @@ def check_start(constraint, task, kin0: PointKinematics, theta0: np.ndarray, par
     cond = float(np.linalg.cond(np.vstack([g.jac, y.jac])))
     if not math.isfinite(cond) or cond > SINGULAR_CONDITION:
         raise ConfigError(
-            "task.coordinates",
-            params["task.coordinates"],
-            f"coordinates whose [E; P] is nonsingular at initial_pose_deg (cond {cond:.3g} > "
-            f"{SINGULAR_CONDITION:g})",
+            "initial_pose_deg",
+            np.degrees(theta0).round(4).tolist(),
+            f"a regular pose: [E; P] of the constraint and task.coordinates {params['task.coordinates']} "
+            f"nonsingular (cond {cond:.3g} > {SINGULAR_CONDITION:g})",
         )
 
 
