@@ -34,6 +34,7 @@ flexjoint_controller:
     force_source: measured
     tolerance: 1.0e-10
     max_iterations: 20
+    warm_start: true                # (29) from theta'_k plus the last increment: at most 3 iterations
 flexjoint_trajectory:
   ros__parameters:
     trajectory.kind: segments
