@@ -8,5 +8,7 @@ source "$_fj_root/.venv/bin/activate"
 set +u
 # shellcheck disable=SC1091
 source "$_fj_root/ros2_ws/install/setup.bash"
+# console scripts of the core (flexjoint-sim): colcon puts them in lib/<package>, not on PATH
+export PATH="$_fj_root/ros2_ws/install/flexjoint_core/lib/flexjoint_core:$PATH"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 unset _fj_root
