@@ -51,3 +51,36 @@ def test_the_task_was_carried_out(run):
         joint = run.y[:, kinds == "joints"]
         assert np.abs(joint - joint[0]).max() < 1e-3
     assert np.all(np.isfinite(run.torque)) and np.abs(run.torque).max() > 1.0
+
+
+SURFACES = {
+    # the table rising at 2 cm/s: the robot starts riding it (assembly.initial_state)
+    "moving_plane": {"constraint.type": "moving_plane", "constraint.offset_rate_m_s": -0.02},
+    # a horizontal cylinder along x under the tool (radius: through the initial tool tip, 0.42 m)
+    "cylinder": {
+        "constraint.type": "cylinder",
+        "constraint.center_m": [0.6, 0.1, -0.3],
+        "constraint.axis": [1.0, 0.0, 0.0],
+    },
+    # a sphere under the tool; the plane coordinates stay (x, y) of the tool tip
+    "sphere": {"constraint.type": "sphere", "constraint.center_m": [0.6, 0.1, -0.3]},
+}
+
+
+@pytest.mark.parametrize("surface", sorted(SURFACES))
+def test_ur5_on_other_surfaces_from_the_params_file(surface):
+    common = SURFACES[surface]
+    run = simulate(
+        "ur5_table",
+        {
+            "flexjoint_plant": common | {"duration_s": 0.5},
+            "flexjoint_controller": common,
+            "flexjoint_trajectory": {"trajectory.motion.segment_durations_s": [0.1, 0.3]},
+        },
+    )
+    s = tracking_summary(run, WINDOW_S)
+    assert s.constraint_violation_m <= 1e-6, s
+    assert s.position_error_m <= 1e-3 and s.orientation_error_deg <= 0.1 and s.force_error_n <= 0.5, s
+    kinds = np.array(run.meta["task_rows"])
+    plane = run.y[:, kinds == "plane"]
+    assert np.linalg.norm(plane[-1] - plane[0]) == pytest.approx(0.2, abs=1e-3)  # it did move along

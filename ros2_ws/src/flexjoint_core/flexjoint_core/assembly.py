@@ -39,6 +39,7 @@ __all__ = [
     "build_surface",
     "build_trajectory",
     "initial_pose",
+    "initial_state",
     "locked_joints",
     "motion_start",
     "robot_files",
@@ -196,7 +197,24 @@ def build_plant(params: dict[str, Any]) -> PlantSetup:
     theta0 = initial_pose(params, robot)
     constraint, task = build_surface(params, robot, theta0)
     plant = FlexJointPlant(robot, constraint, h_s=params["h_s"], substeps=params["substeps"])
-    return PlantSetup(robot, plant, static_equilibrium(robot, theta0), constraint, task)
+    return PlantSetup(robot, plant, initial_state(robot, constraint, task, theta0), constraint, task)
+
+
+def initial_state(robot: RobotModel, constraint, task, theta0: np.ndarray) -> PlantState:
+    """The plant's state at t = 0: at rest in static equilibrium (plant.static_equilibrium), unless the
+    surface moves (G(0) != 0, e.g. a moving_plane). Then rest is off the velocity constraint (3b), which
+    eq (30) would keep violated, so the robot starts riding the surface: theta'_0 solves
+    E theta' + G = 0, P theta' + H = 0 (at rest relative to the surface), the rotors turn with the links
+    and the springs hold Q(theta_0, theta'_0)."""
+    state = static_equilibrium(robot, theta0)
+    kin0 = robot.point_kinematics(state.theta, state.theta_dot)
+    g = constraint.evaluate(kin0, 0.0, MapTerms.empty(constraint.m, robot.n))
+    if not np.any(g.rate):
+        return state
+    y = task.evaluate(kin0, 0.0, MapTerms.empty(task.dim, robot.n))
+    theta_dot = np.linalg.solve(np.vstack([g.jac, y.jac]), -np.concatenate([g.rate, y.rate]))
+    psi = state.theta + robot.nonlinear_effects(state.theta, theta_dot) / robot.K
+    return PlantState(state.theta, theta_dot, psi, theta_dot.copy(), 0.0, 0)
 
 
 def build_controller(
