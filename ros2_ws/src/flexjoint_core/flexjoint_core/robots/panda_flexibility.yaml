@@ -3,15 +3,16 @@
 # example-robot-data 6.0.0). Schema: see paper_3r_flexibility.yaml.
 #
 # Sources and assumptions (neither Franka nor the URDF publish the transmission's stiffness):
-# - Stiffness. Source: Harmonic Drive CSF/CSG component-set catalogue, torsional stiffness table, size 32 at
-#   ratio >= 80: K1 = 6.7e4 N m/rad (0 .. T1 = 29 N m), K2 = 1.1e5, K3 = 1.2e5 N m/rad; the same row is the
-#   worked example of Harmonic Drive AG, CHA series manual 1018854 12/2015 V01, p. 68 ("Calculation of the
-#   torsion angle"). ASSUMPTION: the gear of each joint is sized for its rated torque, the URDF effort limits
-#   (Franka's data: 87 N m joints 1-4, 12 N m joints 5-7), and its stiffness scales with the rated torque from
-#   the size-32 row (rated torque taken as 150 N m, the UR5 base joint's, for that size): K1 * 87/150 = 3.9e4
-#   and K1 * 12/150 = 5.4e3 N m/rad. The low-torque value K1 is used (the task's joint torques stay low).
-#   Measured joint stiffness of an arm with joint torque sensors (the Panda has one per joint) is lower than
-#   the gear's alone: these values are an upper, plausible order (10^3 - 10^4 N m/rad for such arms).
+# - Stiffness. Source: Harmonic Drive AG, CHA series manual, doc. 1018854 12/2015 V01, section 4.2
+#   "Calculation of the torsion angle", p. 68 (e.g. manualshive.com/en/manual/harmonic-drive/cha/3953713?page=68):
+#   a harmonic-drive gear with K1 = 6.7e4 N m/rad (0 .. T1 = 29 N m), K2 = 1.1e5 N m/rad (T1 .. T2 = 108 N m),
+#   K3 = 1.2e5 N m/rad. ASSUMPTIONS (not checked here): that gear is a size 32 (the CSF/CSG catalogue's
+#   torsional stiffness table holds K1..K3 per size; check it there), a size 32 is right for 150 N m (the UR5
+#   base joint's rating), the Panda's gears are sized for their rated torques, the URDF effort limits (87 N m
+#   joints 1-4, 12 N m joints 5-7), and the stiffness scales with the rated torque: K1 * 87/150 = 3.9e4 and
+#   K1 * 12/150 = 5.4e3 N m/rad. The low-torque value K1 is used (the task's joint torques stay low).
+#   Joints with torque sensors (the Panda has one per joint) are softer than their gear alone: take these as
+#   a plausible upper order (published values for such arms: 10^3 - 10^4 N m/rad).
 # - Gear ratio 100: ASSUMPTION (a standard Harmonic Drive ratio).
 # - Rotor inertia: ASSUMPTION, of the order of frameless motors for these torques: 5e-5 kg m^2 (joints 1-4),
 #   1e-5 kg m^2 (joints 5-7); reflected r^2 I^r = 0.5 and 0.1 kg m^2.

@@ -3,13 +3,14 @@
 # Schema: see paper_3r_flexibility.yaml.
 #
 # Sources and assumptions (Universal Robots does not publish the transmission's stiffness):
-# - Stiffness. Source: Harmonic Drive CSF/CSG component-set catalogue, torsional stiffness table, size 32 at
-#   ratio >= 80: K1 = 6.7e4 N m/rad (0 .. T1 = 29 N m), K2 = 1.1e5, K3 = 1.2e5 N m/rad; the same row is the
-#   worked example of Harmonic Drive AG, CHA series manual 1018854 12/2015 V01, p. 68 ("Calculation of the
-#   torsion angle"). ASSUMPTION: joints 1-3 (rated 150 N m, the URDF effort limits) use that size, K1 =
-#   6.7e4 N m/rad; the wrist joints (28 N m) a gear whose stiffness scales with the rated torque:
-#   K1 * 28/150 = 1.25e4 N m/rad. The low-torque value K1 is used. Identified joint stiffness of whole
-#   joints (bearings, housings) is lower than the gear's alone: an upper, plausible order.
+# - Stiffness. Source: Harmonic Drive AG, CHA series manual, doc. 1018854 12/2015 V01, section 4.2
+#   "Calculation of the torsion angle", p. 68 (e.g. manualshive.com/en/manual/harmonic-drive/cha/3953713?page=68):
+#   a harmonic-drive gear with K1 = 6.7e4 N m/rad (0 .. T1 = 29 N m), K2 = 1.1e5 N m/rad (T1 .. T2 = 108 N m),
+#   K3 = 1.2e5 N m/rad. ASSUMPTIONS (not checked here): that gear (a size 32 in the CSF/CSG catalogue's
+#   torsional stiffness table; check it there) is the gear of joints 1-3 (rated 150 N m, the URDF effort
+#   limits): K1 = 6.7e4 N m/rad; the wrist joints (28 N m) have a gear whose stiffness scales with the rated
+#   torque: K1 * 28/150 = 1.25e4 N m/rad. The low-torque value K1 is used. Whole joints (bearings, housings)
+#   are softer than their gear alone: take these as a plausible upper order.
 # - Gear ratio 100: ASSUMPTION (a standard Harmonic Drive ratio).
 # - Rotor inertia: ASSUMPTION, of the order of frameless motors for these torques: 1e-4 kg m^2 (joints 1-3),
 #   2e-5 kg m^2 (wrists); reflected r^2 I^r = 1.0 and 0.2 kg m^2.
