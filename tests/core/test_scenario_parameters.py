@@ -207,3 +207,24 @@ def test_flexjoint_sim_as_a_user_types_it():
     lines = run.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("flexjoint-sim: robot.end_effector_frame: got 'tool9'")
     assert "tool0" in lines[0] and run.stdout == ""
+
+
+def test_overrides_for_every_node_and_unknown_nodes():
+    params = load_params("panda_table", {"/**": {"robot.end_effector_frame": "panda_link8", "h_s": 0.002}})
+    for node in ("flexjoint_plant", "flexjoint_controller"):
+        assert params[node]["robot.end_effector_frame"] == "panda_link8"
+    assert all(params[node]["h_s"] == 0.002 for node in params)  # the trajectory node declares h_s too
+    with pytest.raises(ConfigError, match="^node: got 'flexjoint_plnt'"):
+        load_params("panda_table", {"flexjoint_plnt": {"h_s": 0.002}})
+    with pytest.raises(ConfigError, match="^robot.end_effector_fram:"):
+        load_params("panda_table", {"/**": {"robot.end_effector_fram": "x"}})
+
+
+def test_explicit_reference_orientation_equal_to_the_start_gives_zero_coordinates():
+    # the Panda's start pose holds the tool axis down: R = diag(1, -1, -1), i.e. roll 180 deg
+    setup = build_plant(plant_params("panda_table", task__orientation__reference_rpy_deg=[180.0, 0.0, 0.0]))
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)
+    assert np.abs(y0[2:5]).max() < 1e-12
+    tilted = build_plant(plant_params("panda_table", task__orientation__reference_rpy_deg=[170.0, 0.0, 0.0]))
+    y_tilted = motion_start(tilted.task, tilted.robot, tilted.state0.theta)
+    assert y_tilted[2] == pytest.approx(np.sin(np.radians(10.0)), abs=1e-12)  # 10 deg about the reference x

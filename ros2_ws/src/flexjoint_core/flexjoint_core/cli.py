@@ -2,6 +2,7 @@
 
 flexjoint-sim ideal --out results/sim/ideal.npz
 flexjoint-sim config/model_error.yaml --set flexjoint_controller.gains.integral=true
+flexjoint-sim panda_table --set /**.robot.end_effector_frame=panda_link8   (/**: every node that has it)
 """
 
 from __future__ import annotations
@@ -22,7 +23,10 @@ def _overrides(items: list[str]) -> dict:
         key, sep, value = item.partition("=")
         node, dot, name = key.partition(".")
         if not sep or not dot:
-            raise SystemExit(f"--set {item!r}: expected NODE.PARAM=VALUE, e.g. flexjoint_plant.h_s=0.002")
+            raise SystemExit(
+                f"--set {item!r}: expected NODE.PARAM=VALUE, e.g. flexjoint_plant.h_s=0.002 or /**.h_s=0.002"
+            )
+        node = "/**" if node == "**" else node
         out.setdefault(node, {})[name] = yaml.safe_load(value)
     return out
 

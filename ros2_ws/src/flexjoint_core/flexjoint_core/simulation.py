@@ -15,6 +15,7 @@ import numpy as np
 
 from . import parameters
 from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory, motion_start
+from .exceptions import ConfigError
 from .surface_assembly import task_row_kinds
 
 
@@ -63,10 +64,24 @@ def scenario_names() -> list[str]:
 
 
 def load_params(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None):
-    """Validated parameters of each node for a scenario file, with optional per-node overrides."""
+    """Validated parameters of each node for a scenario file, with optional per-node overrides.
+
+    An override under the node `/**` applies to every node whose table declares the parameter, as `/**` in
+    the file does; an unknown node is refused."""
     raw = parameters.load_scenario_file(scenario_path(name_or_path))
+    tables = parameters.NODE_TABLES
     for node, values in (overrides or {}).items():
-        raw.setdefault(node, {}).update(values)
+        if node == "/**":
+            for name, value in values.items():
+                declared = [n for n, table in tables.items() if any(s.name == name for s in table)]
+                if not declared:
+                    raise ConfigError(name, value, "a parameter of " + ", ".join(tables))
+                for n in declared:
+                    raw[n][name] = value
+        elif node in tables:
+            raw[node].update(values)
+        else:
+            raise ConfigError("node", node, " | ".join(("/**", *tables)))
     return {
         node: parameters.validate(parameters.NODE_TABLES[node], raw[node]) for node in parameters.NODE_TABLES
     }
