@@ -1,3 +1,4 @@
+
 from setuptools import find_packages, setup
 
 package_name = "flexjoint_core"
