@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -65,3 +66,10 @@ def test_demo_records_every_sample(tmp_path):
     assert tuple(bag["/joint_states"][0].name) == paper_3r().joint_names  # from the URDF
     last = bag["/clock"][-1].clock
     assert last.sec * 1_000_000_000 + last.nanosec == (SAMPLES - 1) * 1_000_000
+    # the bag says what produced it: the scenario and its parameter file in metadata.yaml custom_data
+    meta = yaml.safe_load((tmp_path / "ideal" / "bag" / "metadata.yaml").read_text())
+    custom = meta["rosbag2_bagfile_information"]["custom_data"]
+    params_file = ROOT / "config" / "ideal.yaml"
+    assert custom["scenario"] == "ideal"
+    assert custom["parameters"] == params_file.read_text()
+    assert Path(custom["params_file"]) == params_file.resolve()
