@@ -29,7 +29,8 @@ from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 PARALLEL = 4
-EXIT_WITHIN_S = 10.0  # measured ~0.7 s each alone; generous for a loaded 2-core machine
+EXIT_WITHIN_S = 120.0  # a node still running then is killed (the case fails); measured ~0.7 s alone,
+#                        10+ s on a 2-core machine at load 17 (the imports)
 NODES = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",
          "trajectory_node": "flexjoint_trajectory"}
 PKG = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",
@@ -215,6 +216,6 @@ def test_bad_parameter_exits_at_start_with_one_line(results, case):
     accepted_part = line.split("; accepted: ", 1)[1]
     assert accepted in accepted_part, line
     assert "Traceback" not in stderr and stdout == ""
-    assert elapsed < EXIT_WITHIN_S
+    assert elapsed < EXIT_WITHIN_S, (case, elapsed)  # it exited by itself, before the kill
     assert heard == [], f"a refused node published: {heard}"
     print(f"\n{case} ({elapsed:.2f} s): {line}")
