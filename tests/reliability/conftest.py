@@ -24,10 +24,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 
-from flexjoint_controller import conversions, topics
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_ros import conversions, topics
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"

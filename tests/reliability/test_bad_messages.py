@@ -15,7 +15,6 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 
-from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_trajectory
@@ -25,6 +24,7 @@ from flexjoint_core.trajectory import trajectory_to_dict
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 SAMPLES = 12
 BAD_AT = 5  # the crafted message goes out just before the good sample 5
@@ -99,7 +99,7 @@ def test_bad_state_message_rejected_and_counted(ros, helpers, reference, kind):
         loop.step()
     bad, key = _craft(loop, kind)
     loop.publish_state(bad)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 1, 5.0)
+    assert helpers.spin_until(ros.executor, lambda: controller.supervisor.rejected == 1, 5.0)
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.WARN in loop.levels(), 5.0)
     warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN][0]
     values = helpers.diag_values(warn)
@@ -111,7 +111,7 @@ def test_bad_state_message_rejected_and_counted(ros, helpers, reference, kind):
     assert len(loop.torque_log) == SAMPLES  # nothing answered the refused message
     _assert_equals_reference(loop, reference, range(SAMPLES))  # and it changed nothing
     assert _last_values(loop, helpers)["rejected messages"] == "1"
-    assert controller.samples == SAMPLES and controller.errors == 0
+    assert controller.supervisor.samples == SAMPLES and controller.supervisor.errors == 0
 
 
 def test_duplicate_state_rejected(ros, helpers, reference):
@@ -124,12 +124,13 @@ def test_duplicate_state_rejected(ros, helpers, reference):
                                           again.psi_dot, loop.history[-1][1])
     loop.publish_wrench(loop.wrench_msg(BAD_AT - 1, loop.history[-1][1]))
     loop.publish_state(msg)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejections["state duplicate"] == 1, 5.0)
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.rejections["state duplicate"] == 1, 5.0)
     for _ in range(BAD_AT, SAMPLES):
         loop.step()
     assert [m.step for m in loop.torque_log] == list(range(SAMPLES))
     _assert_equals_reference(loop, reference, range(SAMPLES))
-    assert controller.restarts["step went back"] == 0
+    assert controller.supervisor.restarts["step went back"] == 0
 
 
 @pytest.mark.parametrize("bad_at", [5, 30])
@@ -143,7 +144,7 @@ def test_bad_wrench_rejected_steps_with_extrapolated_force(ros, helpers, referen
     loop.publish_wrench(loop.wrench_msg(lam=np.array([math.nan])))
     loop.publish_state(loop.state_msg())
     torque = np.array(loop.wait_torque(bad_at).torque)
-    assert controller.rejections["wrench non-finite"] == 1 and controller.errors == 0
+    assert controller.supervisor.rejections["wrench non-finite"] == 1 and controller.supervisor.errors == 0
     loop.history.append((loop.state, loop.lam(), torque))
     loop.advance(torque)
     for _ in range(bad_at + 1, samples):
@@ -165,12 +166,12 @@ def test_bad_wrench_before_any_valid_one_gives_holding_torque_error(ros, helpers
     loop.publish_state(loop.state_msg())
     torque = np.array(loop.wait_torque(0).torque)
     np.testing.assert_array_equal(torque, loop.robot.K * (loop.state.psi - loop.state.theta))
-    assert controller.errors == 1 and controller.restarts["start"] == 0
+    assert controller.supervisor.errors == 1 and controller.supervisor.restarts["start"] == 0
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.ERROR in loop.levels(), 5.0)
     loop.history.append((loop.state, loop.lam(), torque))
     loop.advance(torque)
     loop.step()  # a valid wrench: the controller starts (bumplessly, at k = 1: WARN for that sample)
-    assert controller.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
+    assert controller.supervisor.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.WARN, 5.0)
     loop.step()
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, 5.0)
@@ -187,7 +188,7 @@ def test_step_going_back_restart_counted_and_bumpless(ros, helpers, reference):
     loop2.wait_matched()
     for _ in range(SAMPLES):
         loop2.step()
-    assert controller.restarts["step went back"] == 1 and controller.rejected == 0
+    assert controller.supervisor.restarts["step went back"] == 1 and controller.supervisor.rejected == 0
     for k in range(SAMPLES):
         np.testing.assert_array_equal(np.array(loop2.torques[k].torque), first_run[k])
     _assert_equals_reference(loop2, reference, range(SAMPLES))
@@ -202,7 +203,7 @@ def test_drop_of_one_state_restarts_bumplessly_and_counts_the_gap(ros, helpers):
     loop.step(publish=False)  # lost: the plant holds the last torque over it
     for _ in range(BAD_AT + 1, SAMPLES):
         loop.step()
-    assert controller.restarts["sample gap"] == 1 and controller.lost_samples == 1
+    assert controller.supervisor.restarts["sample gap"] == 1 and controller.supervisor.lost_samples == 1
     assert sorted(loop.torques) == [k for k in range(SAMPLES) if k != BAD_AT]
     _assert_all_torques_finite(loop)
 
@@ -232,7 +233,8 @@ def test_bad_trajectory_rejected_previous_kept(ros, helpers, reference, kind):
     bad = _trajectory_msg()
     _segment_fault(bad, kind)
     traj_pub.publish(bad)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejections["trajectory invalid"] == 1, 5.0)
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.rejections["trajectory invalid"] == 1, 5.0)
     assert controller.controller is before
     for _ in range(BAD_AT, SAMPLES):
         loop.step()
@@ -240,7 +242,7 @@ def test_bad_trajectory_rejected_previous_kept(ros, helpers, reference, kind):
     warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN]
     assert warn and "trajectory refused (keeping the previous one)" in helpers.diag_values(warn[0])[
         "last error"]
-    assert controller.restarts["new trajectory"] == 0
+    assert controller.supervisor.restarts["new trajectory"] == 0
 
 
 def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, reference):
@@ -262,7 +264,7 @@ def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, refer
     _segment_fault(bad, "overlapping")
     traj_pub.publish(bad)
     loop.step()
-    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 61, 5.0)
+    assert helpers.spin_until(ros.executor, lambda: controller.supervisor.rejected == 61, 5.0)
     _assert_all_torques_finite(loop)
     assert sorted(loop.torques) == list(range(31)) and len(loop.torque_log) == 31
     _assert_equals_reference(loop, reference, range(31))

@@ -20,11 +20,11 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 
-from flexjoint_controller import topics
 from flexjoint_core.assembly import DEFAULT_FLEXIBILITY
 from flexjoint_core.simulation import scenario_path
 from flexjoint_msgs.msg import FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_ros import topics
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"

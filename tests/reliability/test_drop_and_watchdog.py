@@ -24,15 +24,15 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from flexjoint_controller import conversions, topics
-from flexjoint_controller.bumpless import task_acceleration
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.bumpless import task_acceleration
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 DURATION_S = 0.3
 AFTER_S = 0.15  # tracking is compared from here on (the initial 44 mm step has settled)
@@ -173,8 +173,9 @@ def test_drop_1pct_states_lockstep_tracking_within_bounds(ros, helpers):
     assert drops == [11, 150, 196, 269]
     # the plant held the last torque over each lost sample (one timeout each); the controller restarted
     assert plant.misses == len(drops) and plant.ignored == 0, (list(plant.missed_steps), plant.ignored)
-    assert controller.restarts["sample gap"] == len(drops) and controller.lost_samples == len(drops)
-    assert controller.errors == 0 and controller.holding == 0
+    sup = controller.supervisor
+    assert sup.restarts["sample gap"] == len(drops) and sup.lost_samples == len(drops)
+    assert controller.supervisor.errors == 0 and controller.supervisor.holding == 0
     answered = [k for k in range(n) if k not in drops]
     assert helpers.spin_until(ros.executor, lambda: sorted(collector.torques) == answered, 5.0)
 
@@ -221,7 +222,7 @@ def test_drop_1pct_states_realtime_loop_goes_on(ros, helpers):
     assert n == 76 and plant.dropped_steps == [18, 60]
     assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == n, 5.0)
     assert plant.misses >= 2  # the lost samples at least (a late tick is a miss too)
-    assert controller.restarts["sample gap"] >= 2 and controller.lost_samples >= 2
+    assert controller.supervisor.restarts["sample gap"] >= 2 and controller.supervisor.lost_samples >= 2
     theta, theta_dot, lam = collector.arrays(n)
     ov = {"flexjoint_plant": {"duration_s": DURATION_S, "h_s": RT_H},
           "flexjoint_trajectory": {"h_s": RT_H}, "flexjoint_controller": {"h_s": RT_H, **RT_GAINS}}
@@ -266,10 +267,11 @@ def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
         loop.step()
     last = loop.history[-1][0]
     helpers.spin_for(ros.executor, 0.5)  # the states stop
-    assert controller.watchdog_tripped and controller.watchdog_trips == 1
+    assert controller.supervisor.watchdog_tripped and controller.supervisor.watchdog_trips == 1
     [hold] = loop.holding
-    assert hold.step == 119 and hold.header.frame_id == conversions.HOLDING_FRAME_ID
-    np.testing.assert_array_equal(np.array(hold.torque), controller._K * (last.psi - last.theta))
+    assert hold.step == 119 and hold.mode == TorqueCommand.MODE_HOLD
+    stiffness = controller.supervisor.config.stiffness_n_m_per_rad
+    np.testing.assert_array_equal(np.array(hold.torque), stiffness * (last.psi - last.theta))
     errors = [s for s in loop.diagnostics if s.level == DiagnosticStatus.ERROR]
     assert errors and "watchdog: no state" in errors[0].message
     assert helpers.diag_values(errors[0])["watchdog trips"] == "1"
@@ -279,7 +281,8 @@ def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
     torque = loop.step()
     for _ in range(10):
         loop.step()
-    assert not controller.watchdog_tripped and controller.restarts["after watchdog"] == 1
+    sup = controller.supervisor
+    assert not sup.watchdog_tripped and sup.restarts["after watchdog"] == 1
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, 2.0)
     assert len(loop.holding) == 1 and all(np.all(np.isfinite(m.torque)) for m in loop.torque_log)
     jump = np.abs(torque - np.array(hold.torque)).max()
@@ -294,7 +297,7 @@ def test_watchdog_controller_warns_without_state_publisher(ros, helpers):
         loop.step()
     probe.destroy_publisher(loop.state_pub)  # the plant is gone (e.g. the run ended)
     helpers.spin_for(ros.executor, 0.3)
-    assert controller.watchdog_trips == 1 and loop.holding == []
+    assert controller.supervisor.watchdog_trips == 1 and loop.holding == []
     warn = [s for s in loop.diagnostics if "watchdog" in s.message]
     assert warn and warn[0].level == DiagnosticStatus.WARN and "no state publisher" in warn[0].message
 
@@ -429,9 +432,10 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     withheld = relay.withheld
     assert len(withheld) >= 5
     # one trip each (more only if this machine stalls the process beyond a watchdog timeout)
-    assert controller.watchdog_trips >= 1 and controller.holding_commands == controller.watchdog_trips
-    assert controller.restarts["after watchdog"] == controller.watchdog_trips and controller.errors == 0
-    assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.holding_commands
+    sup = controller.supervisor
+    assert sup.watchdog_trips >= 1 and sup.holding_commands == sup.watchdog_trips
+    assert sup.restarts["after watchdog"] == sup.watchdog_trips and sup.errors == 0
+    assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.supervisor.holding_commands
     assert plant.misses >= len(withheld)
     assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == plant.steps, 5.0)
     for name in ("flexjoint_plant", "flexjoint_controller"):

@@ -192,7 +192,7 @@ def test_recorder_faults_do_not_stop_the_loop_no_drop(run):
     plant, controller = run.plant, run.controller
     assert plant.finished.done() and not plant.failure
     assert plant.k == SAMPLES - 1 and plant.misses == 0 and plant.ignored == 0
-    assert controller.rejected == 0 and controller.errors == 0
+    assert controller.supervisor.rejected == 0 and controller.supervisor.errors == 0
 
 
 @pytest.mark.parametrize("name, sig", [("A", "SIGINT"), ("B", "SIGTERM")])

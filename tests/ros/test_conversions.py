@@ -1,4 +1,4 @@
-"""flexjoint_controller.conversions (numpy <-> messages) and node_parameters (declaration from the core's
+"""flexjoint_ros.conversions (numpy <-> messages) and node_parameters (declaration from the core's
 tables): pure functions, checked for exact round trips and for the errors they name."""
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from flexjoint_controller import conversions
-from flexjoint_controller.node_parameters import declare_and_validate, descriptor
 from flexjoint_core import parameters
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_msgs.msg import FlexJointState
+from flexjoint_ros import conversions, diagnostics
+from flexjoint_ros.parameters import declare_and_validate, descriptor
 
 RNG = np.random.default_rng(7)
 
@@ -118,11 +118,35 @@ def test_reference_takes_the_rows_it_needs():
 
 
 def test_diagnostics_message():
-    msg = conversions.diagnostics_msg(conversions.clock_msg(0).clock, "node", "hw", DiagnosticStatus.WARN,
-                                      "holding", {"samples": 3, "last error": ""})
+    msg = diagnostics.diagnostics_msg(conversions.clock_msg(0).clock, "node", DiagnosticStatus.WARN,
+                                      "holding", {"samples": 3, "last error": ""}, hardware_id="hw")
     (status,) = msg.status
     assert status.level == DiagnosticStatus.WARN and status.name == "node" and status.hardware_id == "hw"
     assert [(kv.key, kv.value) for kv in status.values] == [("samples", "3"), ("last error", "")]
+
+
+def test_diagnostics_level_of_the_core_levels_is_the_diagnostic_status_level():
+    from flexjoint_core.supervision_outcome import Level
+
+    stamp = conversions.clock_msg(0).clock
+    for core, ros in ((Level.OK, DiagnosticStatus.OK), (Level.WARN, DiagnosticStatus.WARN),
+                      (Level.ERROR, DiagnosticStatus.ERROR)):
+        (status,) = diagnostics.diagnostics_msg(stamp, "node", core, "m", {}).status
+        assert status.level == ros and status.hardware_id == "flexjoint"
+
+
+def test_torque_command_mode_answer_and_hold():
+    from flexjoint_msgs.msg import TorqueCommand
+
+    stamp = conversions.clock_msg(4_000_000).clock
+    answer = conversions.torque_command_msg(4, stamp, np.array([1.0, -2.0, 3.0]))
+    hold = conversions.torque_command_msg(4, stamp, np.array([0.5, 0.0, -0.5]), holding=True)
+    assert (answer.mode, hold.mode) == (TorqueCommand.MODE_ANSWER, TorqueCommand.MODE_HOLD) == (0, 1)
+    assert not conversions.is_holding_command(answer) and conversions.is_holding_command(hold)
+    back = deserialize_message(serialize_message(hold), TorqueCommand)
+    assert conversions.is_holding_command(back) and list(back.torque) == [0.5, 0.0, -0.5]
+    reused = conversions.torque_command_msg(5, stamp, np.zeros(3), hold)  # a preallocated one is reset
+    assert reused.mode == TorqueCommand.MODE_ANSWER and reused.header.frame_id == ""
 
 
 # ------------------------------------------------------------------------------------ parameters

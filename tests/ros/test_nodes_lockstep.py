@@ -21,7 +21,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_trajectory
@@ -29,6 +28,7 @@ from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 SCENARIO = "ideal"
 DURATION_S = 0.3
@@ -97,7 +97,8 @@ def test_holding_torque_before_the_trajectory():
         pubs["state"].publish(state)
         assert _spin_until(executor, lambda: got["torque"] and got["diag"], 5.0)
         assert got["torque"][0].step == 5
-        np.testing.assert_array_equal(got["torque"][0].torque, -controller._K * (theta - psi))
+        stiffness = controller.supervisor.config.stiffness_n_m_per_rad
+        np.testing.assert_array_equal(got["torque"][0].torque, -stiffness * (theta - psi))
         status = got["diag"][0].status[0]
         assert status.level == DiagnosticStatus.WARN
         values = {kv.key: kv.value for kv in status.values}
@@ -129,13 +130,14 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
             theta, psi, state = _state_at_rest(step)
             normal = np.array([1.0, 0.0, 0.0])
             pubs["wrench"].publish(conversions.contact_wrench_msg(step * 1_000_000, normal, [0.0]))
-            errors_before = controller.errors
+            errors_before = controller.supervisor.errors
             pubs["state"].publish(state)
             assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, 5.0)
-            if controller.errors > errors_before:
+            if controller.supervisor.errors > errors_before:
                 failed_steps.append(step)
-                np.testing.assert_array_equal(got["torque"][-1].torque, -controller._K * (theta - psi))
-        assert failed_steps and controller.holding == len(failed_steps)
+                stiffness = controller.supervisor.config.stiffness_n_m_per_rad
+                np.testing.assert_array_equal(got["torque"][-1].torque, -stiffness * (theta - psi))
+        assert failed_steps and controller.supervisor.holding == len(failed_steps)
         def errors():
             return [d.status[0] for d in got["diag"] if d.status[0].level == DiagnosticStatus.ERROR]
 
@@ -182,7 +184,7 @@ def test_realtime_mode_runs_on_the_wall_clock():
         assert (plant.steps, plant.k) == (26, 25)
         assert 0 <= plant.misses <= plant.steps
         assert plant.wall_time_s >= 0.1 - 0.004  # the steady-clock timer paces the run
-        assert controller.samples >= plant.steps - plant.misses - 1
+        assert controller.supervisor.samples >= plant.steps - plant.misses - 1
     finally:
         executor.shutdown()
         for node in nodes:
@@ -253,7 +255,8 @@ def test_lockstep_run_is_complete(lockstep_run):
     for key in ("state", "torque", "cs", "ref"):
         assert sorted(got[key]) == list(range(steps)), key
     controller = lockstep_run["controller"]
-    assert controller.holding == 0 and controller.errors == 0 and controller.rejected == 0
+    sup = controller.supervisor
+    assert sup.holding == 0 and sup.errors == 0 and sup.rejected == 0
     print(f"\nlockstep in one process: {steps} samples in {plant.wall_time_s:.3f} s = "
           f"{steps / plant.wall_time_s:.0f} steps/s")
 

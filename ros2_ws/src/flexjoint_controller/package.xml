@@ -3,20 +3,20 @@
 <package format="3">
   <name>flexjoint_controller</name>
   <version>0.1.0</version>
-  <description>ROS 2 shell of the implicit inverse-dynamics hybrid force/motion controller (node flexjoint_controller), the desired-trajectory node (flexjoint_trajectory), and the message conversions and parameter declarations the flexjoint nodes share.</description>
+  <description>ROS 2 shell of the implicit inverse-dynamics hybrid force/motion controller (lifecycle node flexjoint_controller) and the desired-trajectory node (flexjoint_trajectory).</description>
   <maintainer email="flexjoint@example.com">flexjoint developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>flexjoint_core</exec_depend>
   <exec_depend>flexjoint_msgs</exec_depend>
+  <exec_depend>flexjoint_ros</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

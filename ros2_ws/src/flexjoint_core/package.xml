@@ -6,6 +6,9 @@
   <description>ROS-free numerical core of flexjoint: flexible-joint constrained dynamics (Pinocchio), trajectory segments, the implicit inverse-dynamics controller and the plant integrator.</description>
   <maintainer email="flexjoint@example.com">flexjoint developers</maintainer>
   <license>Apache-2.0</license>
+  <!-- robot_model.py, controller.py: Pinocchio (with eigenpy) -->
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>eigenpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <export>

@@ -10,8 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>flexjoint_core</exec_depend>
   <exec_depend>flexjoint_msgs</exec_depend>
-  <!-- message conversions, topic names and QoS, parameter declaration are shared with the controller -->
-  <exec_depend>flexjoint_controller</exec_depend>
+  <!-- message conversions, topic names and QoS, parameter declaration, the node entry point -->
+  <exec_depend>flexjoint_ros</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

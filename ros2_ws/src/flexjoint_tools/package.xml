@@ -8,8 +8,17 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>flexjoint_core</exec_depend>
+  <exec_depend>flexjoint_msgs</exec_depend>
+  <exec_depend>flexjoint_ros</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>eigenpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- mcap and mcap-ros2-support have no rosdep keys: they come from pip (requirements/python.txt). -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- modules mcap, mcap_ros2 (PyPI mcap, mcap-ros2-support) and pyinstrument (benchmarks) have no rosdep
+       keys: they come from pip (requirements/python.txt). -->
 
   <test_depend>flexjoint_msgs</test_depend>
   <test_depend>sensor_msgs</test_depend>

@@ -14,21 +14,21 @@ unordered or gapped segments, ...) exits 2 at start with one line naming `trajec
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import rclpy
 import yaml
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from flexjoint_controller import conversions, node_parameters, spinning, topics
-from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.trajectory import FORCE_ORDER, MOTION_ORDER, HybridTrajectory, trajectory_from_dict
 from flexjoint_msgs.msg import FlexJointState, HybridReference
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_ros import conversions, node_main, topics
+from flexjoint_ros.parameters import declare_and_validate, node_config_error
 
 NODE_NAME = "flexjoint_trajectory"
 
@@ -42,7 +42,7 @@ def channel_names(motion_dim: int, force_dim: int) -> tuple[tuple[str, ...], tup
 class TrajectoryNode(Node):
     """The trajectory as a node. Raises ConfigError (and leaves no node behind) on a refused parameter."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         try:
             self._configure()
@@ -51,7 +51,7 @@ class TrajectoryNode(Node):
             raise
 
     def _configure(self) -> None:
-        p = declare_and_validate(self, parameters.TRAJECTORY + node_parameters.TRAJECTORY_NODE)
+        p = declare_and_validate(self, parameters.TRAJECTORY + TRAJECTORY_NODE)
         self.params = p
         self._h = p["h_s"]
         self._last_step = int(round(p["duration_s"] / self._h))
@@ -61,7 +61,7 @@ class TrajectoryNode(Node):
             try:
                 self.trajectory = build_trajectory(p)
             except ConfigError as exc:
-                raise node_parameters.node_config_error(exc) from None
+                raise node_config_error(exc) from None
         motion_names, force_names = channel_names(self.trajectory.motion_dim, self.trajectory.force_dim)
         self.trajectory_msg = conversions.trajectory_to_msg(
             self.trajectory, motion_names=motion_names, force_names=force_names
@@ -108,20 +108,8 @@ def load_segments(path: str) -> HybridTrajectory:
         raise ConfigError(f"{name}[{exc.field}]", exc.value, f"{exc.accepted} (in {path})") from None
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TrajectoryNode()
-        spinning.spin(node)
-    except ConfigError as exc:
-        exit_on_config_error(NODE_NAME, exc)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> None:
+    node_main.main(NODE_NAME, TrajectoryNode, args)
 
 
 if __name__ == "__main__":

@@ -167,23 +167,40 @@ class PlantSetup:
     task: Any
 
 
-def build_plant(params: dict[str, Any]) -> PlantSetup:
-    robot = build_robot(params)
+def build_plant(params: dict[str, Any], robot: RobotModel | None = None) -> PlantSetup:
+    """The plant of `params`; `robot`: the true robot built already (build_robot(params)), else built here."""
+    robot = build_robot(params) if robot is None else robot
     theta0 = initial_pose(params, robot)
     constraint, task = build_surface(params, robot, theta0)
     plant = FlexJointPlant(robot, constraint, h_s=params["h_s"], substeps=params["substeps"])
     return PlantSetup(robot, plant, static_equilibrium(robot, theta0), constraint, task)
 
 
-def build_controller(
-    params: dict[str, Any], trajectory: HybridTrajectory
-) -> ImplicitInverseDynamicsController:
-    model = build_robot(
+@dataclass(frozen=True)
+class ControllerParts:
+    """What a controller is built from, except its trajectory: built once per configuration, so that a new
+    trajectory builds only the controller object (no URDF parsed again)."""
+
+    model: RobotModel  # the controller's model (with its model error)
+    constraint: Any
+    task: Any
+    config: ControllerConfig
+    theta0: np.ndarray  # the initial pose [rad]
+
+
+def build_controller_model(params: dict[str, Any]) -> RobotModel:
+    """The controller's robot model: the robot files with the model_error.* scales."""
+    return build_robot(
         params,
         mass_scale=params["model_error.mass_scale"],
         stiffness_scale=params["model_error.stiffness_scale"],
         rotor_inertia_scale=params["model_error.rotor_inertia_scale"],
     )
+
+
+def build_controller_parts(params: dict[str, Any], model: RobotModel | None = None) -> ControllerParts:
+    """Model (build_controller_model unless given), surface, gains and config of the controller."""
+    model = build_controller_model(params) if model is None else model
     theta0 = initial_pose(params, model)
     constraint, task = build_surface(params, model, theta0)
     gains = build_gains(params, task.dim, constraint.m)
@@ -199,4 +216,13 @@ def build_controller(
         torque_limit_nm=None if all(math.isinf(v) for v in limit) else tuple(limit),
         warm_start=params["warm_start"],
     )
-    return ImplicitInverseDynamicsController(model, constraint, task, trajectory, config)
+    return ControllerParts(model, constraint, task, config, theta0)
+
+
+def build_controller(
+    params: dict[str, Any], trajectory: HybridTrajectory, parts: ControllerParts | None = None
+) -> ImplicitInverseDynamicsController:
+    """The controller of `params` tracking `trajectory`; `parts`: built already (build_controller_parts)."""
+    parts = build_controller_parts(params) if parts is None else parts
+    p = parts
+    return ImplicitInverseDynamicsController(p.model, p.constraint, p.task, trajectory, p.config)

@@ -10,7 +10,7 @@ in this order (the state last, because the controller steps on it):
   /flexjoint/state           flexjoint_msgs/FlexJointState theta, theta_dot, psi, psi_dot, true lambda
 
 and holds the torque of /flexjoint/torque (flexjoint_msgs/TorqueCommand) over [t_k, t_{k+1}]. QoS of all of
-them: RELIABLE, KEEP_LAST 100 (flexjoint_controller.topics).
+them: RELIABLE, KEEP_LAST 100 (flexjoint_ros.topics).
 
 mode=lockstep: after sample k it waits for the TorqueCommand with step == k (others are ignored and counted),
 then advances; after timeout_s without it, it holds the last torque, counts a miss and advances. After the
@@ -31,8 +31,9 @@ process exits 0; if the simulation diverges (non-finite state, singular constrai
 
 Faults (docs/reliability.md):
 - A TorqueCommand with the wrong length or NaN/Inf is ignored and counted (the plant holds the last torque).
-- A holding command (header.frame_id "holding", the controller's watchdog) replaces the held torque without
-  answering a sample: lockstep holds it at the next timeout, realtime from the next tick.
+- A holding command (TorqueCommand mode MODE_HOLD: the controller's watchdog or its deactivation) replaces
+  the held torque without answering a sample: lockstep holds it at the next timeout, realtime from the next
+  tick.
 - Watchdog: no torque answering a sample for watchdog_timeout_s: ERROR on /diagnostics (name flexjoint_plant)
   and a count; the plant keeps holding the last torque (lockstep: one miss per timeout_s, realtime: one per
   tick) and returns to OK at the next answer.
@@ -48,25 +49,25 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from flexjoint_controller import conversions, node_parameters, spinning, topics
-from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_plant.plant_parameters import PLANT_NODE
+from flexjoint_ros import conversions, diagnostics, node_main, topics
+from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
 
 NODE_NAME = "flexjoint_plant"
 START_POLL_S = 0.01  # how often the start condition is checked
@@ -84,7 +85,7 @@ class PlantNode(Node):
     Raises ConfigError (and leaves no node behind) when a parameter is refused.
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         try:
             self._configure()
@@ -94,13 +95,13 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------------------------ configure
     def _configure(self) -> None:
-        p = declare_and_validate(self, parameters.PLANT + node_parameters.PLANT_NODE)
+        p = declare_and_validate(self, parameters.PLANT + PLANT_NODE)
         self.params = p
-        node_parameters.build_robot(p)  # refuses bad robot files, naming the node's parameters
+        robot = build_robot(p)  # once; refuses bad robot files, naming the node's parameters
         try:
-            setup = build_plant(p)
+            setup = build_plant(p, robot)
         except ConfigError as exc:
-            raise node_parameters.node_config_error(exc, p) from None
+            raise node_config_error(exc, p) from None
         self._plant = setup.plant
         self._state = setup.state0
         self._robot = setup.robot
@@ -399,26 +400,16 @@ class PlantNode(Node):
             "mode": self.params["mode"],
         }
         stamp = self._diag_msg_stamp
-        msg = conversions.diagnostics_msg(stamp, NODE_NAME, "flexjoint", level, message, values)
+        msg = diagnostics.diagnostics_msg(stamp, NODE_NAME, level, message, values)
         self._diag_pub.publish(msg)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantNode()
-        spinning.spin(node, node.finished)
-        if node.failure:
-            raise SystemExit(1)
-    except ConfigError as exc:
-        exit_on_config_error(NODE_NAME, exc)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> None:
+    """Run until the last sample; exit 1 if the simulation diverged (FAILED), 2 on a refused parameter."""
+    node_main.main(
+        NODE_NAME, PlantNode, args,
+        until=lambda node: node.finished, exit_status=lambda node: 1 if node.failure else 0,
+    )
 
 
 if __name__ == "__main__":

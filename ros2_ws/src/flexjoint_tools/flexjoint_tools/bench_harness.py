@@ -108,8 +108,8 @@ def run_pong(cfg: dict[str, Any]) -> int:
     import rclpy
     from rclpy.node import Node
 
-    from flexjoint_controller.topics import LOOP_QOS
     from flexjoint_msgs.msg import FlexJointState
+    from flexjoint_ros.topics import LOOP_QOS
 
     rclpy.init(args=[])
     node = Node("flexjoint_bench_pong")
@@ -141,8 +141,8 @@ def run_ping(cfg: dict[str, Any]) -> int:
     from rclpy.duration import Duration
     from rclpy.node import Node
 
-    from flexjoint_controller.topics import LOOP_QOS
     from flexjoint_msgs.msg import FlexJointState
+    from flexjoint_ros.topics import LOOP_QOS
 
     rclpy.init(args=[])
     node = Node("flexjoint_bench_ping")
@@ -231,11 +231,11 @@ def run_rt_controller(cfg: dict[str, Any]) -> int:
     import rclpy
     from rclpy.node import Node
 
-    from flexjoint_controller import conversions
-    from flexjoint_controller.topics import LOOP_QOS
     from flexjoint_core.assembly import build_controller, build_trajectory
     from flexjoint_core.simulation import load_params
     from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+    from flexjoint_ros import conversions
+    from flexjoint_ros.topics import LOOP_QOS
 
     applied = _process_setup(cfg)
     params = load_params(cfg.get("scenario", "ideal"))
@@ -361,9 +361,9 @@ def run_rt_plant(cfg: dict[str, Any]) -> int:
     from rclpy.duration import Duration
     from rclpy.node import Node
 
-    from flexjoint_controller import conversions
-    from flexjoint_controller.topics import LOOP_QOS
     from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+    from flexjoint_ros import conversions
+    from flexjoint_ros.topics import LOOP_QOS
 
     applied = _process_setup(cfg)
     data = np.load(cfg["states"])

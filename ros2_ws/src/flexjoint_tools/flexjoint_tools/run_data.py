@@ -151,7 +151,9 @@ def load_run(results_dir: str | Path, scenario: str) -> RunData:
     cstates, dup_c = _by_step(
         _require(bag, bag_dir, CONTROLLER_STATE_TOPIC, "flexjoint_msgs/msg/ControllerState")
     )
-    torques, dup_t = _by_step(bag.get(TORQUE_TOPIC) or [])
+    # answers only: a holding command (mode MODE_HOLD = 1: watchdog, deactivation) answers no sample
+    answers = [(t, m) for t, m in bag.get(TORQUE_TOPIC) or [] if getattr(m, "mode", 0) == 0]
+    torques, dup_t = _by_step(answers)
     steps = sorted(set(states) & set(cstates))
     if not steps:
         raise MissingTopicError(

@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -191,28 +190,23 @@ def check_wrench(msg: WrenchStamped) -> None:
 # ---------------------------------------------------------------------------------------------- commands
 
 
-HOLDING_FRAME_ID = "holding"
-"""header.frame_id of a holding command: a TorqueCommand that answers no sample (the controller's watchdog
-sends T = -K (theta - psi) of the last state it saw). The plant holds it until the next answer; it does not
-advance on it."""
-
-
 def torque_command_msg(
     step: int, stamp: Time, torque: np.ndarray, out: TorqueCommand | None = None, *, holding: bool = False
 ) -> TorqueCommand:
-    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp); with holding=True a
-    holding command (header.frame_id HOLDING_FRAME_ID; step: the last sample the controller saw)."""
+    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp, mode MODE_ANSWER);
+    with holding=True a holding command (mode MODE_HOLD; step, stamp: the last sample the controller saw),
+    which answers no sample: the plant holds it until the next answer and does not advance on it."""
     out = TorqueCommand() if out is None else out
     out.header.stamp = stamp
-    out.header.frame_id = HOLDING_FRAME_ID if holding else ""
+    out.mode = TorqueCommand.MODE_HOLD if holding else TorqueCommand.MODE_ANSWER
     out.step = int(step)
     out.torque = _f64(torque)
     return out
 
 
 def is_holding_command(msg: TorqueCommand) -> bool:
-    """True for a holding command (see HOLDING_FRAME_ID), False for the answer to sample msg.step."""
-    return msg.header.frame_id == HOLDING_FRAME_ID
+    """True for a holding command (mode MODE_HOLD), False for the answer to sample msg.step."""
+    return msg.mode == TorqueCommand.MODE_HOLD
 
 
 def torque_array(msg: TorqueCommand, n: int) -> np.ndarray:
@@ -262,26 +256,6 @@ def reference_msg(
     out.y_desired_ddot = _f64(motion_derivatives[2])
     out.lambda_desired = _f64(force_derivatives[0])
     out.lambda_desired_dot = _f64(force_derivatives[1])
-    return out
-
-
-LEVEL_NAMES = {DiagnosticStatus.OK: "OK", DiagnosticStatus.WARN: "WARN", DiagnosticStatus.ERROR: "ERROR"}
-
-
-def diagnostics_msg(
-    stamp: Time, name: str, hardware_id: str, level: bytes, message: str, values: dict[str, Any]
-) -> DiagnosticArray:
-    """A DiagnosticArray with one DiagnosticStatus (level: DiagnosticStatus.OK, WARN or ERROR); values become
-    string key-values."""
-    status = DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
-    )
-    out = DiagnosticArray(status=[status])
-    out.header.stamp = stamp
     return out
 
 

@@ -1,6 +1,6 @@
 """Bumpless (re)start of the controller from one measured state: the task acceleration y'' to start z from.
 
-ROS-free (numpy and the core only). `ImplicitInverseDynamicsController.reset(t, theta, theta_dot, lambda,
+`ImplicitInverseDynamicsController.reset(t, theta, theta_dot, lambda,
 y_ddot)` starts the command acceleration z at y_ddot and the command force Gamma at the measured lambda. With
 y_ddot the acceleration the controller's own model gives at the measured state,
 
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexjoint_core.controller import ImplicitInverseDynamicsController
-from flexjoint_core.surfaces import MapTerms
+from .controller import ImplicitInverseDynamicsController
+from .surfaces import MapTerms
 
 
 def task_acceleration(

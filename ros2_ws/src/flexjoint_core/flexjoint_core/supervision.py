@@ -1,0 +1,499 @@
+"""Supervision of the controller loop: the per-sample decisions around the controller step, without ROS.
+
+The Pid / PidROS split of control_toolbox: `LoopSupervisor` decides, the controller node converts messages,
+calls it and publishes what it returns. Per sample k (t_k = k h_s):
+
+- validate a state (lengths, finite values, stamp = k h within h/2, not a duplicate of the last answered one)
+  and a contact force (finite wrench; lambda = n . f), and pair them by stamp (force_source = measured, and
+  every (re)start, needs the force of the state's stamp; other force sources step on the state alone);
+- detect a (re)start: the first state after a trajectory (`start`), a new trajectory, a sample index that goes
+  back (a new plant run), a gap in it (lost states), the first state after the watchdog tripped, the first
+  state after a re-activation; a (re)start resets the controller bumplessly (`bumpless.task_acceleration`,
+  Gamma from the measured force; at k = 0 from rest, as simulate());
+- choose: answer with the controller's torque; hold (T = -K (theta - psi) of the controller's model, the
+  rotors stay still: before a trajectory with the robot at rest, after a failed step); or skip (not answered:
+  no torque subscriber heard yet mid-run, a moving robot before the trajectory, inactive) so that the plant
+  holds its torque;
+- count every reason, decide watchdog trips and their holding command, and produce the diagnostic level,
+  message and key-values (/diagnostics once per DIAGNOSTICS_EVERY samples, on a level change and on every
+  fault; refused messages at most once per REJECT_DIAGNOSTICS_PERIOD_S).
+
+Times: `now_s` arguments are a steady clock [s] (the node passes time.monotonic()), so tests drive them.
+Each call returns an `Outcome`: at most one torque command, the diagnostic reports due, log lines.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import bumpless
+from .controller import ImplicitInverseDynamicsController, StepResult
+from .exceptions import ConfigError, ConvergenceError
+from .supervision_outcome import (
+    REJECT_REASONS,
+    REJECT_STATE_DUPLICATE,
+    REJECT_STATE_LENGTH,
+    REJECT_STATE_NON_FINITE,
+    REJECT_STATE_STAMP,
+    REJECT_TRAJECTORY,
+    REJECT_WRENCH_NON_FINITE,
+    RESTART_ACTIVATE,
+    RESTART_GAP,
+    RESTART_REASONS,
+    RESTART_START,
+    RESTART_STEP_BACK,
+    RESTART_TRAJECTORY,
+    RESTART_WATCHDOG,
+    Command,
+    CommandMode,
+    Level,
+    LogLine,
+    Outcome,
+    Report,
+    merged,
+)
+from .trajectory import HybridTrajectory, trajectory_to_dict
+
+DIAGNOSTICS_EVERY = 100  # samples between two periodic reports
+PAIRING_BUFFER = 8  # states / forces kept while waiting for their partner
+REJECT_DIAGNOSTICS_PERIOD_S = 0.1  # a flood of refused messages reports at most this often
+REST_RATE_RAD_S = 1e-6  # a state with all |theta'|, |psi'| below this is at rest
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    h_s: float  # sample period [s]
+    n: int  # joints
+    m: int  # constraints
+    stiffness_n_m_per_rad: np.ndarray  # K of the controller's model (n,): the holding torque -K (theta - psi)
+    normal: np.ndarray  # the surface's unit normal (3,): lambda = n . f of a contact wrench
+    force_source: str  # "measured": every sample waits for its contact force
+    watchdog_timeout_s: float  # no valid state for this long (once one arrived): trip
+
+    def __post_init__(self) -> None:
+        if not (self.h_s > 0.0 and math.isfinite(self.h_s)):
+            raise ConfigError("h_s", self.h_s, "float > 0")
+        if not (self.watchdog_timeout_s > 0.0):
+            raise ConfigError("watchdog_timeout_s", self.watchdog_timeout_s, "float > 0")
+
+
+@dataclass(frozen=True)
+class StateSample:
+    """A validated state of sample `step` (stamp t_ns [ns]); angles [rad], rates [rad/s]."""
+
+    step: int
+    t_ns: int
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    psi: np.ndarray
+    psi_dot: np.ndarray
+
+    def at_rest(self) -> bool:
+        return bool(np.all(np.abs(self.theta_dot) <= REST_RATE_RAD_S) and
+                    np.all(np.abs(self.psi_dot) <= REST_RATE_RAD_S))
+
+
+_MISSING = object()  # no force of this stamp yet (None: its wrench was refused)
+_ARRAYS = ("theta", "theta_dot", "psi", "psi_dot")
+
+
+class LoopSupervisor:
+    """Decides, per state and force sample, what the controller node publishes.
+
+    Args:
+        config: sizes, h, the holding-torque stiffness, the surface normal, the force source, the watchdog.
+        build_controller: a controller for a trajectory from the models built at configure (raises
+            ConfigError for a trajectory the controller cannot track, e.g. the wrong channel count).
+        torque_heard: True once a torque subscriber is matched (a restarted controller mid-run waits for it).
+        active: answer states from the start (a lifecycle node starts inactive: `activate`).
+    """
+
+    def __init__(
+        self,
+        config: SupervisorConfig,
+        build_controller: Callable[[HybridTrajectory], ImplicitInverseDynamicsController],
+        torque_heard: Callable[[], bool] = lambda: True,
+        *,
+        active: bool = True,
+    ) -> None:
+        self.config = config
+        self._build = build_controller
+        self._torque_heard = torque_heard
+        self._h = config.h_s
+        self._K = np.array(config.stiffness_n_m_per_rad, dtype=float)
+        self._normal = tuple(float(v) for v in config.normal)
+        self._measured = config.force_source == "measured"
+        self.controller: ImplicitInverseDynamicsController | None = None  # built when a trajectory arrives
+        self._trajectory_dict: dict | None = None
+        self.active = active
+        self._reset_reason: str | None = RESTART_START  # why the next answered state (re)starts, or None
+        self._last_step = -1  # sample index last answered
+        self.last_state: StateSample | None = None  # the last answered state
+        self._lambdas: list[tuple[int, np.ndarray]] = []  # the last two valid (step, measured force [N])
+        self._states: OrderedDict[int, StateSample] = OrderedDict()  # stamp [ns] -> state
+        self._forces: OrderedDict[int, np.ndarray | None] = OrderedDict()  # stamp -> lambda, None: refused
+        self._last_input_s: float | None = None  # steady time of the last valid state
+        self.watchdog_tripped = False
+        # counts for the diagnostics
+        self.samples = 0
+        self.holding = 0  # samples answered with the holding torque
+        self.errors = 0  # of which after a failed step
+        self.rejections = dict.fromkeys(REJECT_REASONS, 0)
+        self.restarts = dict.fromkeys(RESTART_REASONS, 0)
+        self.lost_samples = 0  # sample indices skipped between two answered states (lost states)
+        self.unheard = 0  # states not answered: no torque subscription matched yet
+        self.unanswered_moving = 0  # states not answered: no trajectory yet and the robot moving
+        self.unanswered_inactive = 0  # states not answered: the controller was deactivated
+        self.watchdog_trips = 0
+        self.holding_commands = 0  # holding commands (watchdog, deactivation)
+        self.iterations_max = 0
+        self.last_error = ""
+        self._level: Level | None = None
+        self._last_reject_report_s = -math.inf
+
+    @property
+    def rejected(self) -> int:
+        """Refused messages, all reasons."""
+        return sum(self.rejections.values())
+
+    def holding_torque(self, state: StateSample) -> np.ndarray:
+        """T = -K (theta - psi) [N m]: no spring torque change, the rotors stay still."""
+        return self._K * (state.psi - state.theta)
+
+    # ------------------------------------------------------------------------------------ trajectory
+    def offer_trajectory(self, trajectory: HybridTrajectory, now_s: float) -> Outcome:
+        """A (new) trajectory: build its controller; the next answered state (re)starts it bumplessly. The
+        same trajectory again changes nothing; one the controller refuses keeps the previous one."""
+        as_dict = trajectory_to_dict(trajectory)
+        if as_dict == self._trajectory_dict:
+            return Outcome()
+        try:
+            controller = self._build(trajectory)
+        except ConfigError as exc:
+            return self.refuse_trajectory(exc, now_s)
+        first = self.controller is None
+        self.controller = controller
+        self._trajectory_dict = as_dict
+        self._reset_reason = RESTART_START if first else RESTART_TRAJECTORY
+        text = (f"trajectory received: motion {list(trajectory.motion_names)}, force "
+                f"{list(trajectory.force_names)}, end {trajectory.end_time_s:g} s; controller ready")
+        return Outcome(logs=[LogLine("info", text)])
+
+    def refuse_trajectory(self, exc: ConfigError, now_s: float) -> Outcome:
+        """A trajectory refused (by its conversion or the controller): counted, the previous one stays."""
+        kept = "keeping the previous one" if self.controller is not None else "none yet"
+        return self._reject(REJECT_TRAJECTORY, f"trajectory refused ({kept}): {exc}", now_s)
+
+    # ------------------------------------------------------------------------------------ samples
+    def offer_force(self, t_ns: int, force_n: np.ndarray, torque_nm: np.ndarray, now_s: float) -> Outcome:
+        """The contact wrench of stamp t_ns: force f [N] (3,) and torque [N m] (3,) in the world frame."""
+        if not self.active:
+            return Outcome()
+        values = [float(v) for v in (*force_n, *torque_nm)]
+        out = Outcome()
+        if not all(math.isfinite(v) for v in values):
+            detail = (f"WrenchStamped.wrench: need finite values, got {values} (stamp {t_ns * 1e-9:.6f} s): "
+                      "stepping with the extrapolated force")
+            out = self._reject(REJECT_WRENCH_NON_FINITE, detail, now_s)
+            self._forces[t_ns] = None
+        else:
+            n, f = self._normal, values
+            self._forces[t_ns] = np.array([n[0] * f[0] + n[1] * f[1] + n[2] * f[2]])  # lambda = n . f
+        _trim(self._forces)
+        if t_ns in self._states:
+            answered = self._answer(t_ns)
+            return merged(out, answered)
+        return out
+
+    def offer_state(
+        self,
+        step: int,
+        t_ns: int,
+        theta: np.ndarray,
+        theta_dot: np.ndarray,
+        psi: np.ndarray,
+        psi_dot: np.ndarray,
+        contact_force: np.ndarray,
+        now_s: float,
+    ) -> Outcome:
+        """A state of sample `step` (stamp t_ns [ns]); contact_force: the plant's true lambda (or empty)."""
+        if not self.active:
+            self.unanswered_inactive += 1
+            return Outcome()
+        n, m = self.config.n, self.config.m
+        arrays = (theta, theta_dot, psi, psi_dot)
+        for name, values in zip(_ARRAYS, arrays, strict=True):
+            if len(values) != n or not np.all(np.isfinite(values)):
+                reason = REJECT_STATE_LENGTH if len(values) != n else REJECT_STATE_NON_FINITE
+                got = _floats(values)
+                detail = f"FlexJointState.{name}: need {n} finite values, got {got} (step {step})"
+                return self._reject(reason, detail, now_s)
+        if len(contact_force) not in (0, m):
+            got = _floats(contact_force)
+            detail = f"FlexJointState.contact_force: need {m} values, got {got} (step {step})"
+            return self._reject(REJECT_STATE_LENGTH, detail, now_s)
+        if not np.all(np.isfinite(contact_force)):
+            detail = (f"FlexJointState.contact_force: need {m} finite values, got {_floats(contact_force)} "
+                      f"(step {step})")
+            return self._reject(REJECT_STATE_NON_FINITE, detail, now_s)
+        if abs(t_ns - step * self._h * 1e9) > 0.5 * self._h * 1e9:
+            detail = (f"FlexJointState step {step} at {t_ns * 1e-9:.6f} s: not k h_s with "
+                      f"h_s = {self._h:g} s")
+            return self._reject(REJECT_STATE_STAMP, detail, now_s)
+        state = StateSample(step, t_ns, *(np.asarray(a, dtype=float) for a in arrays))
+        if self._is_duplicate(state):
+            detail = f"FlexJointState step {step}: the last one again"
+            return self._reject(REJECT_STATE_DUPLICATE, detail, now_s)
+        self._last_input_s = now_s
+        out = Outcome()
+        if self.watchdog_tripped:
+            self.watchdog_tripped = False
+            out.logs.append(LogLine("info", f"states are back (step {step}): restarting bumplessly"))
+        self._states[t_ns] = state
+        _trim(self._states)
+        return merged(out, self._answer(t_ns))
+
+    def _is_duplicate(self, state: StateSample) -> bool:
+        last = self.last_state
+        return (
+            last is not None
+            and state.step == last.step
+            and state.t_ns == last.t_ns
+            and all(np.array_equal(getattr(state, f), getattr(last, f)) for f in _ARRAYS)
+        )
+
+    def _answer(self, t_ns: int) -> Outcome:
+        """Step on the state of stamp t_ns if everything it needs is there."""
+        state = self._states.get(t_ns)
+        if state is None:
+            return Outcome()
+        if state.step > 0 and not self._torque_heard():
+            # nobody would get the torque (a controller restarted mid-run the plant has not matched yet): step
+            # later, from a state whose answer arrives, so that the (re)start is bumpless where it counts.
+            # Not at k = 0: the plant starts only once it has matched a torque publisher, and the count can
+            # lag the match by a moment
+            del self._states[t_ns]
+            self.unheard += 1
+            return Outcome()
+        if self.controller is None and not state.at_rest():
+            # a controller (re)started mid-run, its trajectory not there yet: not answered, so that the plant
+            # holds its torque (lockstep: one sample per timeout_s) instead of advancing on holding torques
+            # (with them the rotors coast: T = -K (theta - psi) holds only a robot at rest)
+            del self._states[t_ns]
+            self.unanswered_moving += 1
+            return Outcome()
+        k = state.step
+        reason = self._reset_reason
+        if self.controller is not None and reason is None and self._last_step >= 0:
+            if k <= self._last_step:
+                reason = RESTART_STEP_BACK  # a new plant run
+            elif k > self._last_step + 1:
+                reason = RESTART_GAP  # lost states: the plant held the last torque over them
+        need_force = self.controller is not None and (self._measured or reason is not None)
+        force = self._forces.get(t_ns, _MISSING)
+        if need_force and force is _MISSING:
+            return Outcome()
+        if self.controller is not None:
+            self._reset_reason = reason
+        del self._states[t_ns]
+        self._forces.pop(t_ns, None)
+        for stale in [s for s in self._states if s < t_ns]:  # older states still waiting: superseded
+            del self._states[stale]
+        if self._last_step >= 0 and k > self._last_step + 1:
+            self.lost_samples += k - self._last_step - 1
+        self._last_step = k
+        self.last_state = state
+        lam: np.ndarray | None = None
+        if isinstance(force, np.ndarray):
+            lam = force
+            self._lambdas = [*self._lambdas[-1:], (k, lam)]
+        elif force is None:  # refused: extrapolated from the last valid measurements, if any
+            lam = self._substitute_force(k)
+        return self._step(state, lam)
+
+    def _step(self, state: StateSample, lam: np.ndarray | None) -> Outcome:
+        out = Outcome()
+        k = state.step
+        result: StepResult | None = None
+        level, message = Level.OK, "controlling"
+        restarted = None
+        if self.controller is None:
+            level, message = Level.WARN, "no trajectory yet: holding torque"
+        else:
+            try:
+                if self._reset_reason is not None:
+                    restarted = self._restart(state, lam, out)
+                result = self.controller.step(
+                    k, k * self._h, state.theta, state.theta_dot, state.psi, state.psi_dot, lam
+                )
+                if not np.all(np.isfinite(result.torque)):
+                    raise ValueError(f"non-finite torque {result.torque.tolist()} at step {k}")
+            except (ConvergenceError, ValueError, ConfigError) as exc:
+                result = None
+                self.errors += 1
+                self.last_error = str(exc)
+                level, message = Level.ERROR, f"step failed: holding torque ({exc})"
+                out.logs.append(LogLine("error", f"step {k} failed, holding torque: {exc}", throttled=True))
+            else:
+                self.iterations_max = max(self.iterations_max, result.iterations)
+                if restarted is not None:  # a fault recovered from: WARN for this sample, OK at the next
+                    level, message = Level.WARN, f"restarted bumplessly at step {k} ({restarted})"
+        if result is None:
+            torque = self.holding_torque(state)
+            self.holding += 1
+        else:
+            torque = result.torque
+        out.command = Command(k, state.t_ns, torque, CommandMode.ANSWER, result)
+        self.samples += 1
+        out.add_report(self._report(state.t_ns, level, message, force=restarted is not None))
+        return out
+
+    def _substitute_force(self, k: int) -> np.ndarray | None:
+        """lambda at sample k for a refused wrench: linear from the last two valid ones (the last one if only
+        one; None if none). Measured (ideal scenario, one wrench refused): torque deviation from the
+        fault-free loop 3.9 N m at k = 5 and 3.1 N m at k = 30 in the force rise, against 8.0 and 92 N m
+        when holding the last force."""
+        if not self._lambdas:
+            return None
+        k1, lam1 = self._lambdas[-1]
+        if len(self._lambdas) < 2:
+            return lam1
+        k0, lam0 = self._lambdas[0]
+        return lam1 + (lam1 - lam0) * ((k - k1) / (k1 - k0)) if k1 != k0 else lam1
+
+    def _restart(self, state: StateSample, lam: np.ndarray | None, out: Outcome) -> str | None:
+        """Bumpless (re)start at sample k: z from the measured motion, Gamma from the measured force.
+
+        Returns the reason, or None for the plain start from rest at k = 0."""
+        assert self.controller is not None and self._reset_reason is not None
+        reason = self._reset_reason
+        k = state.step
+        if lam is None:
+            raise ValueError(f"no valid contact force to (re)start from at step {k}")
+        t_s = k * self._h
+        # from rest at k = 0 (the plant's static start): z_0 = 0, exactly as simulate()
+        y_ddot = None if k == 0 else bumpless.task_acceleration(
+            self.controller, t_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam
+        )
+        self.controller.reset(t_s, state.theta, state.theta_dot, lam, y_ddot=y_ddot)
+        self._reset_reason = None
+        self.restarts[reason] += 1
+        if reason == RESTART_START and k == 0:
+            return None
+        out.logs.append(LogLine("warning", f"controller (re)started bumplessly at step {k} ({reason})"))
+        return reason
+
+    # ------------------------------------------------------------------------------------ lifecycle
+    def activate(self) -> None:
+        """Answer states again; after a deactivation the next answered state restarts bumplessly."""
+        self.active = True
+        self._last_input_s = None
+        self.watchdog_tripped = False
+        if self.controller is not None and self._reset_reason is None and self._last_step >= 0:
+            self._reset_reason = RESTART_ACTIVATE
+
+    def deactivate(self) -> Outcome:
+        """Stop answering; one holding command T = -K (theta - psi) of the last state, if there was one."""
+        self.active = False
+        self._states.clear()
+        self._forces.clear()
+        last = self.last_state
+        if last is None:
+            return Outcome(logs=[LogLine("info", "deactivated before any state: no holding command")])
+        self.holding_commands += 1
+        message = f"deactivated after step {last.step}: holding command T = -K (theta - psi) sent"
+        command = Command(last.step, last.t_ns, self.holding_torque(last), CommandMode.HOLD)
+        out = Outcome(command, logs=[LogLine("info", message)])
+        out.add_report(self._report(last.t_ns, Level.WARN, message, force=True))
+        return out
+
+    # ------------------------------------------------------------------------------------ watchdog
+    def check_watchdog(self, now_s: float, state_publisher_matched: bool) -> Outcome:
+        """No valid state for watchdog_timeout_s (once one arrived): trip once; a holding command of the last
+        state if a state publisher is still matched (ERROR), else nothing (WARN: the plant is gone)."""
+        if not self.active or self._last_input_s is None or self.watchdog_tripped:
+            return Outcome()
+        silent_s = now_s - self._last_input_s
+        if silent_s < self.config.watchdog_timeout_s:
+            return Outcome()
+        self.watchdog_trips += 1
+        self.watchdog_tripped = True
+        if self.controller is not None and self._reset_reason is None:
+            self._reset_reason = RESTART_WATCHDOG
+        last = self.last_state
+        out = Outcome()
+        if last is not None and state_publisher_matched:
+            out.command = Command(last.step, last.t_ns, self.holding_torque(last), CommandMode.HOLD)
+            self.holding_commands += 1
+            level = Level.ERROR
+            message = (f"watchdog: no state for {silent_s:.3g} s after step {last.step}: "
+                       "holding command T = -K (theta - psi) sent")
+            out.logs.append(LogLine("error", message))
+        else:
+            level = Level.WARN
+            message = f"watchdog: no state for {silent_s:.3g} s and no state publisher: idle"
+            out.logs.append(LogLine("warning", message))
+        self.last_error = message
+        out.add_report(self._report(self._last_t_ns(), level, message, force=True))
+        return out
+
+    # ------------------------------------------------------------------------------------ diagnostics
+    def _reject(self, reason: str, detail: str, now_s: float) -> Outcome:
+        first = self.rejections[reason] == 0
+        self.rejections[reason] += 1
+        self.last_error = detail
+        out = Outcome(logs=[LogLine("error", f"rejected ({reason}): {detail}", throttled=True)])
+        if first or now_s - self._last_reject_report_s >= REJECT_DIAGNOSTICS_PERIOD_S:
+            self._last_reject_report_s = now_s
+            message = f"rejected a message ({reason})"
+            out.add_report(self._report(self._last_t_ns(), Level.WARN, message, force=True))
+        return out
+
+    def _last_t_ns(self) -> int:
+        """The stamp of the last answered state (0 before the first)."""
+        return self.last_state.t_ns if self.last_state is not None else 0
+
+    def diagnostic_values(self) -> dict[str, object]:
+        """The key-values of the diagnostics: counts per fault reason, the last error."""
+        values: dict[str, object] = {
+            "samples": self.samples,
+            "iterations max": self.iterations_max,
+            "rejected messages": self.rejected,
+        }
+        values.update({f"rejected: {r}": n for r, n in self.rejections.items()})
+        values.update({"holding torques": self.holding, "failed steps": self.errors})
+        values.update({f"restarts: {r}": n for r, n in self.restarts.items()})
+        values.update({
+            "lost samples": self.lost_samples,
+            "unanswered: no torque subscriber": self.unheard,
+            "unanswered: moving, no trajectory": self.unanswered_moving,
+            "unanswered: inactive": self.unanswered_inactive,
+            "watchdog trips": self.watchdog_trips,
+            "watchdog holding commands": self.holding_commands,
+            "force source": self.config.force_source,
+            "trajectory": "received" if self.controller is not None else "none",
+            "last error": self.last_error,
+        })
+        return values
+
+    def _report(self, t_ns: int, level: Level, message: str, *, force: bool = False) -> Report | None:
+        """A report when due: forced, on a level change, or every DIAGNOSTICS_EVERY samples."""
+        if not force and level == self._level and self.samples % DIAGNOSTICS_EVERY != 0:
+            return None
+        self._level = level
+        return Report(t_ns, level, message, self.diagnostic_values())
+
+
+def _trim(buffer: OrderedDict) -> None:
+    while len(buffer) > PAIRING_BUFFER:
+        buffer.popitem(last=False)
+
+
+def _floats(values: np.ndarray) -> list[float]:
+    """Values as plain floats, for a message naming what was received."""
+    return [float(v) for v in values]

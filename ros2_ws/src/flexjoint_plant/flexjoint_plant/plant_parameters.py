@@ -1,0 +1,28 @@
+"""Parameters of the plant node beyond flexjoint_core.parameters.PLANT (ROS-shell concerns the in-process
+simulation does not read, so they are not in the scenario files)."""
+
+from __future__ import annotations
+
+from flexjoint_core.parameters import ParamSpec
+
+PLANT_NODE = (
+    ParamSpec(
+        "watchdog_timeout_s",
+        1.0,
+        "no torque answering a sample for this long [s]: ERROR on /diagnostics until one arrives (the plant "
+        "holds the last torque meanwhile, as on every miss)",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
+    ParamSpec(
+        "fault.drop_state_probability",
+        0.0,
+        "test/demo aid (fault injection): probability that a sample's /flexjoint/state is not published "
+        "(the sample's other topics are); seeded by fault.seed",
+        lo=0.0,
+        hi=1.0,
+    ),
+    ParamSpec("fault.seed", 0, "test/demo aid: seed of the fault injection's generator", lo=0, hi=2**31 - 1),
+)
+"""Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""

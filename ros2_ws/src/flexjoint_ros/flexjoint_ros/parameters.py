@@ -1,0 +1,180 @@
+"""Declare a node's parameters from a flexjoint_core.parameters table, once each, and validate them.
+
+Every ParamSpec becomes one read-only ROS parameter with a ParameterDescriptor: its description (with the
+unit), what is accepted (`additional_constraints`), and a FloatingPointRange / IntegerRange for a scalar
+number with bounds (rclpy checks ranges only for scalars). The declared values then go through
+`parameters.validate`, the one authority, into the core's {name: value} config.
+
+A value refused by rclpy (wrong type, out of range) or by `validate` raises the core's one-line
+`ConfigError` naming the parameter and what is accepted; `node_main.main` turns that into one line
+on stderr and exit status 2.
+
+Node-only parameters (watchdogs, fault injection, a segments file, autostart) are ROS-shell concerns the
+in-process simulation does not read; each node package holds its own table (flexjoint_plant.plant_parameters,
+flexjoint_controller.node_parameters) and a node declares its core table plus its node table. They are not in
+the scenario files (flexjoint_core.simulation.load_params would refuse them).
+
+Errors of the core's builders name the core's fields (load_robot: `urdf_path`, `flexibility_yaml_path`,
+`joints.joint1.stiffness_n_m_per_rad`, ...); `robot_config_error` and `node_config_error` rename them to
+the node's parameters (`robot.urdf_path`, `robot.flexibility_path[joints.joint1.stiffness_n_m_per_rad]`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from flexjoint_core import assembly, parameters
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.robot_model import RobotModel
+
+_INT64_MAX = 2**63 - 1
+
+# core field -> node parameter, for the errors of load_robot's keyword arguments
+_ROBOT_ARGUMENTS = {
+    "urdf_path": "robot.urdf_path",
+    "flexibility_yaml_path": "robot.flexibility_path",
+    "mass_scale": "model_error.mass_scale",
+    "stiffness_scale": "model_error.stiffness_scale",
+    "rotor_inertia_scale": "model_error.rotor_inertia_scale",
+}
+# core field -> node parameter, for the other builders (assembly.build_trajectory: paper_trajectory's names)
+_BUILDER_FIELDS = {
+    "T1": "trajectory.t1_s",
+    "T": "trajectory.t_s",
+    "T2": "trajectory.t2_s",
+    "y_start": "trajectory.y_start_m",
+    "travel": "trajectory.travel_m",
+    "force_n": "trajectory.force_n",
+}
+
+
+def robot_config_error(exc: ConfigError, params: dict[str, Any]) -> ConfigError:
+    """A ConfigError of assembly.build_robot (load_robot) in the node's parameter names.
+
+    load_robot names its arguments (`urdf_path`) and the fields inside the files (`urdf.links.x.mass.value`,
+    `joints.joint1.stiffness_n_m_per_rad`, `gravity_m_s2`, ...): these become `robot.urdf_path` and
+    `robot.urdf_path[urdf.links.x.mass.value]`, `robot.flexibility_path[joints.joint1....]` with the file
+    named in what is accepted.
+    """
+    field = exc.field
+    if field.startswith("robot."):
+        return exc
+    if field in _ROBOT_ARGUMENTS:
+        return ConfigError(_ROBOT_ARGUMENTS[field], exc.value, exc.accepted)
+    urdf, flexibility = assembly.robot_files(params)
+    if field.startswith("urdf."):
+        return ConfigError(f"robot.urdf_path[{field}]", exc.value, f"{exc.accepted} (in {urdf})")
+    return ConfigError(f"robot.flexibility_path[{field}]", exc.value, f"{exc.accepted} (in {flexibility})")
+
+
+def node_config_error(exc: ConfigError, params: dict[str, Any] | None = None) -> ConfigError:
+    """A ConfigError of the other core builders with the node's parameter names (e.g. `travel`); a pose off
+    the constraint surface also names the surface's parameters (from `params`)."""
+    field = exc.field
+    head, dot, rest = field.partition(".")
+    if field == "initial_pose_deg" and params is not None and "constraint surface" in exc.accepted:
+        surface = ", ".join(f"{name} {params[name]}" for name in ("constraint.normal", "constraint.offset_m"))
+        return ConfigError(field, exc.value, f"{exc.accepted}; the surface: {surface}")
+    if field in _BUILDER_FIELDS:
+        return ConfigError(_BUILDER_FIELDS[field], exc.value, exc.accepted)
+    if dot and head in _BUILDER_FIELDS:
+        return ConfigError(f"{_BUILDER_FIELDS[head]}.{rest}", exc.value, exc.accepted)
+    return exc
+
+
+def build_robot(params: dict[str, Any], **scales: float) -> RobotModel:
+    """assembly.build_robot with its errors in the node's parameter names (robot_config_error)."""
+    try:
+        return assembly.build_robot(params, **scales)
+    except ConfigError as exc:
+        raise robot_config_error(exc, params) from None
+
+
+def descriptor(spec: parameters.ParamSpec) -> ParameterDescriptor:
+    """ParameterDescriptor of one ParamSpec (type inferred by rclpy from the default)."""
+    d = ParameterDescriptor(
+        name=spec.name,
+        description=spec.description,
+        additional_constraints=f"accepted: {spec.accepted}",
+        read_only=spec.read_only,
+    )
+    has_bounds = spec.lo is not None or spec.hi is not None
+    if isinstance(spec.default, bool) or not has_bounds:
+        return d
+    if isinstance(spec.default, int):
+        d.integer_range = [
+            IntegerRange(
+                from_value=int(spec.lo) if spec.lo is not None else -_INT64_MAX,
+                to_value=int(spec.hi) if spec.hi is not None else _INT64_MAX,
+                step=1,
+            )
+        ]
+    elif isinstance(spec.default, float) and not spec.allow_nan:  # NaN is outside every range
+        d.floating_point_range = [
+            FloatingPointRange(
+                from_value=float(spec.lo) if spec.lo is not None else -math.inf,
+                to_value=float(spec.hi) if spec.hi is not None else math.inf,
+                step=0.0,
+            )
+        ]
+    return d
+
+
+def _python_value(value: Any) -> Any:
+    """A declared parameter's value as validate() takes it (arrays as lists)."""
+    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
+        return value
+    return list(value)
+
+
+def declare_and_validate(node: Node, table: tuple[parameters.ParamSpec, ...]) -> dict[str, Any]:
+    """Declare every parameter of `table` on `node` (each once; one declared already is read) and return the
+    validated values.
+
+    Raises:
+        ConfigError: one line naming the parameter and what is accepted.
+    """
+    values: dict[str, Any] = {}
+    for spec in table:
+        if node.has_parameter(spec.name):  # declared by an earlier configure (a lifecycle node): read it
+            values[spec.name] = _python_value(node.get_parameter(spec.name).value)
+            continue
+        try:
+            param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
+        except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+            # rclpy refused the override (type or range); report it in the core's terms
+            given = _override_value(node, spec.name)
+            accepted = spec.accepted
+            if isinstance(exc, InvalidParameterTypeException) or type(given) is not type(spec.default):
+                accepted += f" (a {_ros_type_name(spec.default)} parameter"
+                if isinstance(spec.default, float) and isinstance(given, int):
+                    accepted += f": write {given}.0, not {given}"
+                accepted += ")"
+            raise ConfigError(spec.name, given, accepted) from None
+        values[spec.name] = _python_value(param.value)
+    return parameters.validate(table, values)
+
+
+def _override_value(node: Node, name: str) -> Any:
+    # rclpy keeps the overrides (params file, -p, parameter_overrides) in this attribute since Foxy
+    override = getattr(node, "_parameter_overrides", {}).get(name)
+    return _python_value(override.value) if override is not None else "<refused>"
+
+
+def _ros_type_name(default: Any) -> str:
+    if isinstance(default, bool):
+        return "bool"
+    if isinstance(default, int):
+        return "integer"
+    if isinstance(default, float):
+        return "double"
+    if isinstance(default, str):
+        return "string"
+    if isinstance(default, list) and default and isinstance(default[0], str):
+        return "string array"
+    return "double array"
