@@ -253,3 +253,32 @@ def test_config_refuses_a_bad_sample_period_or_watchdog(setup):
         SupervisorConfig(h_s=0.0, watchdog_timeout_s=1.0, **base)
     with pytest.raises(ConfigError, match="^watchdog_timeout_s: got nan"):
         SupervisorConfig(h_s=H_S, watchdog_timeout_s=math.nan, **base)
+
+
+def test_a_reported_held_torque_is_checked_and_a_late_answer_restarts(setup):
+    sup, plant = _supervisor(setup), Plant(setup[0])
+    s = plant.state
+    lam = plant.plant.contact_force(s)
+    bad_length = sup.offer_state(0, 0, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, 0.0, np.zeros(2))
+    assert bad_length.command is None and sup.rejections["state wrong length"] == 1
+    assert "FlexJointState.torque: need 3 values or none" in sup.last_error
+    non_finite = sup.offer_state(0, 0, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, 0.0, np.full(3, np.nan))
+    assert non_finite.command is None and sup.rejections["state non-finite"] == 1
+    sent = []
+    for _ in range(3):  # each state reports the torque it was held with: our answer, no restart
+        k = plant.k
+        t_ns = k * 1_000_000
+        sup.offer_force(t_ns, plant.force_xyz(), (0.0, 0.0, 0.0), 0.0)
+        s = plant.state
+        held = sent[-1] if sent else np.zeros(3)
+        out = sup.offer_state(k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, plant.plant.contact_force(s),
+                              0.0, held)
+        sent.append(out.command.torque)
+        plant.advance(out.command.torque)
+    assert sup.restarts["torque not applied"] == 0
+    k, s = plant.k, plant.state
+    sup.offer_force(k * 1_000_000, plant.force_xyz(), (0.0, 0.0, 0.0), 0.0)
+    other = sent[-1] + 1.0  # the plant held another torque than our last answer (ours came too late)
+    lam = plant.plant.contact_force(s)
+    out = sup.offer_state(k, k * 1_000_000, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, 0.0, other)
+    assert out.command is not None and sup.restarts["torque not applied"] == 1

@@ -3,7 +3,7 @@
 Lost states: the plant's fault injection (fault.drop_state_probability = 0.01, fault.seed) drops 1 % of the
 /flexjoint/state messages. Lockstep: the plant's timeout holds the last torque over the lost sample and counts
 a miss; the controller sees the sample index jump k -> k + 2 and restarts bumplessly from the state it has
-(`bumpless.task_acceleration`). The run is reproduced exactly by `emulate` (the same operations in the core),
+(`bumpless.restart_point`, with the held torque the state reports). The run is reproduced exactly by `emulate` (the same operations in the core),
 and its tracking is compared with the loss-free simulate(). Realtime: the plant's timer holds the last torque;
 the same restart; the loop goes on.
 
@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
-from flexjoint_core.bumpless import task_acceleration
+from flexjoint_core.bumpless import restart_point
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
@@ -76,10 +76,11 @@ def emulate(drops, duration_s=DURATION_S, overrides=None):
         out["lam"].append(lam)
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
         if k not in drops:
-            if last < 0 or k > last + 1:
-                y_ddot = None if k == 0 else task_acceleration(ctl, k * h, s.theta, s.theta_dot, s.psi,
-                                                               s.psi_dot, lam)
-                ctl.reset(k * h, s.theta, s.theta_dot, lam, y_ddot=y_ddot)
+            if k == 0:
+                ctl.reset(0.0, s.theta, s.theta_dot, lam)
+            elif k > last + 1:  # as the node: from the state, with the rates under the held torque it reports
+                p = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, held)
+                ctl.reset(k * h, s.theta, s.theta_dot, lam, p.y_ddot, p.y_dddot, p.lambda_dot)
             held = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
             last = k
         out["torque"].append(held)

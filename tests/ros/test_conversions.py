@@ -41,7 +41,12 @@ def test_flexjoint_state_round_trip_is_exact():
     for got, want in zip(conversions.flexjoint_state_arrays(back), (theta, theta_dot, psi, psi_dot, lam),
                          strict=True):
         np.testing.assert_array_equal(got, want)
-    conversions.check_flexjoint_state(back, 3, 1)
+    assert conversions.held_torque(back) is None  # not reported
+    torque = RNG.normal(size=3)
+    with_torque = conversions.flexjoint_state_msg(1, 1_000_000, theta, theta_dot, psi, psi_dot, lam,
+                                                  torque=torque)
+    back = deserialize_message(serialize_message(with_torque), FlexJointState)
+    np.testing.assert_array_equal(conversions.held_torque(back), torque)
 
 
 def test_a_preallocated_message_is_refilled():
@@ -49,16 +54,6 @@ def test_a_preallocated_message_is_refilled():
     a = conversions.flexjoint_state_msg(0, 0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), [0.0], out)
     b = conversions.flexjoint_state_msg(1, 10, np.ones(3), np.ones(3), np.ones(3), np.ones(3), [1.0], out)
     assert a is b is out and out.step == 1 and list(out.theta) == [1.0, 1.0, 1.0]
-
-
-def test_check_flexjoint_state_names_the_bad_field():
-    z = np.zeros(3)
-    msg = conversions.flexjoint_state_msg(0, 0, [0.0, math.nan, 0.0], z, z, z, [0.0])
-    with pytest.raises(ValueError, match=r"FlexJointState\.theta: need 3 finite"):
-        conversions.check_flexjoint_state(msg, 3, 1)
-    msg = conversions.flexjoint_state_msg(0, 0, np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), [0.0])
-    with pytest.raises(ValueError, match=r"FlexJointState\.theta_dot"):
-        conversions.check_flexjoint_state(msg, 3, 1)
 
 
 def test_torque_command_round_trip_and_refusals():

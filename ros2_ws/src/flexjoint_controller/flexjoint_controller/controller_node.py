@@ -50,6 +50,7 @@ from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, diagnostics, node_main, topics
 from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
+from flexjoint_ros.publishing import BackPressurePublisher
 
 NODE_NAME = "flexjoint_controller"
 
@@ -174,9 +175,9 @@ class ControllerNode(LifecycleNode):
         self._torque_msg = TorqueCommand()
         self._cs_msg = ControllerState()
         qos = topics.LOOP_QOS
-        self._torque_pub = self.create_publisher(TorqueCommand, topics.TORQUE, qos)
-        self._cs_pub = self.create_publisher(ControllerState, topics.CONTROLLER_STATE, qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
+        self._torque_pub = BackPressurePublisher(self, TorqueCommand, topics.TORQUE)
+        self._cs_pub = BackPressurePublisher(self, ControllerState, topics.CONTROLLER_STATE)
+        self._diag_pub = BackPressurePublisher(self, DiagnosticArray, topics.DIAGNOSTICS)
         self._subscriptions_made = [
             self.create_subscription(
                 HybridTrajectoryMsg, topics.TRAJECTORY, self._on_trajectory, topics.TRAJECTORY_QOS
@@ -203,7 +204,7 @@ class ControllerNode(LifecycleNode):
         for name in ("_torque_pub", "_cs_pub", "_diag_pub"):
             pub = getattr(self, name, None)
             if pub is not None:
-                self.destroy_publisher(pub)
+                self.destroy_publisher(pub.publisher)
                 setattr(self, name, None)
         if self._watchdog_timer is not None:
             self.destroy_timer(self._watchdog_timer)
@@ -236,8 +237,9 @@ class ControllerNode(LifecycleNode):
             return
         theta, theta_dot, psi, psi_dot, force = conversions.flexjoint_state_arrays(msg)
         t_ns = conversions.stamp_ns(msg.header.stamp)
+        held = np.asarray(msg.torque, dtype=float)  # empty: not reported
         outcome = self.supervisor.offer_state(
-            msg.step, t_ns, theta, theta_dot, psi, psi_dot, force, time.monotonic()
+            msg.step, t_ns, theta, theta_dot, psi, psi_dot, force, time.monotonic(), held
         )
         self._publish(outcome)
 

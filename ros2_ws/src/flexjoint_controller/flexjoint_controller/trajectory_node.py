@@ -29,6 +29,7 @@ from flexjoint_msgs.msg import FlexJointState, HybridReference
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
 from flexjoint_ros.parameters import declare_and_validate, node_config_error
+from flexjoint_ros.publishing import BackPressurePublisher
 
 NODE_NAME = "flexjoint_trajectory"
 
@@ -70,7 +71,7 @@ class TrajectoryNode(Node):
         self._ld = np.zeros((FORCE_ORDER + 1, self.trajectory.force_dim))
         self._ref_msg = HybridReference()
         self._traj_pub = self.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
-        self._ref_pub = self.create_publisher(HybridReference, topics.REFERENCE, topics.LOOP_QOS)
+        self._ref_pub = BackPressurePublisher(self, HybridReference, topics.REFERENCE)
         self.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
         self._traj_pub.publish(self.trajectory_msg)
         self.get_logger().info(

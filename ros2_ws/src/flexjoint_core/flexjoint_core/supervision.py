@@ -44,6 +44,7 @@ from .supervision_outcome import (
     REJECT_WRENCH_NON_FINITE,
     RESTART_ACTIVATE,
     RESTART_GAP,
+    RESTART_NOT_APPLIED,
     RESTART_REASONS,
     RESTART_START,
     RESTART_STEP_BACK,
@@ -63,6 +64,7 @@ DIAGNOSTICS_EVERY = 100  # samples between two periodic reports
 PAIRING_BUFFER = 8  # states / forces kept while waiting for their partner
 REJECT_DIAGNOSTICS_PERIOD_S = 0.1  # a flood of refused messages reports at most this often
 REST_RATE_RAD_S = 1e-6  # a state with all |theta'|, |psi'| below this is at rest
+NOT_APPLIED_TOLERANCE = 1e-9  # relative difference of the reported held torque from our last answer
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,8 @@ class SupervisorConfig:
 
 @dataclass(frozen=True)
 class StateSample:
-    """A validated state of sample `step` (stamp t_ns [ns]); angles [rad], rates [rad/s]."""
+    """A validated state of sample `step` (stamp t_ns [ns]); angles [rad], rates [rad/s]; torque_held: the
+    torque the plant held over the period that ended at this sample [N m] (None: not reported)."""
 
     step: int
     t_ns: int
@@ -92,12 +95,14 @@ class StateSample:
     theta_dot: np.ndarray
     psi: np.ndarray
     psi_dot: np.ndarray
+    torque_held: np.ndarray | None = None
 
     def at_rest(self) -> bool:
         return bool(np.all(np.abs(self.theta_dot) <= REST_RATE_RAD_S) and
                     np.all(np.abs(self.psi_dot) <= REST_RATE_RAD_S))
 
 
+_EMPTY = np.zeros(0)
 _MISSING = object()  # no force of this stamp yet (None: its wrench was refused)
 _ARRAYS = ("theta", "theta_dot", "psi", "psi_dot")
 
@@ -134,6 +139,7 @@ class LoopSupervisor:
         self._reset_reason: str | None = RESTART_START  # why the next answered state (re)starts, or None
         self._last_step = -1  # sample index last answered
         self.last_state: StateSample | None = None  # the last answered state
+        self._last_sent: np.ndarray | None = None  # the torque of our last answer
         self._lambdas: list[tuple[int, np.ndarray]] = []  # the last two valid (step, measured force [N])
         self._states: OrderedDict[int, StateSample] = OrderedDict()  # stamp [ns] -> state
         self._forces: OrderedDict[int, np.ndarray | None] = OrderedDict()  # stamp -> lambda, None: refused
@@ -220,8 +226,10 @@ class LoopSupervisor:
         psi_dot: np.ndarray,
         contact_force: np.ndarray,
         now_s: float,
+        torque_held: np.ndarray = _EMPTY,
     ) -> Outcome:
-        """A state of sample `step` (stamp t_ns [ns]); contact_force: the plant's true lambda (or empty)."""
+        """A state of sample `step` (stamp t_ns [ns]); contact_force: the plant's true lambda, torque_held:
+        the torque it held over the period ending at this sample (each may be empty: not reported)."""
         if not self.active:
             self.unanswered_inactive += 1
             return Outcome()
@@ -241,11 +249,20 @@ class LoopSupervisor:
             detail = (f"FlexJointState.contact_force: need {m} finite values, got {_floats(contact_force)} "
                       f"(step {step})")
             return self._reject(REJECT_STATE_NON_FINITE, detail, now_s)
+        if len(torque_held) not in (0, n):
+            got = _floats(torque_held)
+            detail = f"FlexJointState.torque: need {n} values or none, got {got} (step {step})"
+            return self._reject(REJECT_STATE_LENGTH, detail, now_s)
+        if not np.all(np.isfinite(torque_held)):
+            got = _floats(torque_held)
+            detail = f"FlexJointState.torque: need {n} finite values, got {got} (step {step})"
+            return self._reject(REJECT_STATE_NON_FINITE, detail, now_s)
         if abs(t_ns - step * self._h * 1e9) > 0.5 * self._h * 1e9:
             detail = (f"FlexJointState step {step} at {t_ns * 1e-9:.6f} s: not k h_s with "
                       f"h_s = {self._h:g} s")
             return self._reject(REJECT_STATE_STAMP, detail, now_s)
-        state = StateSample(step, t_ns, *(np.asarray(a, dtype=float) for a in arrays))
+        held = np.asarray(torque_held, dtype=float) if len(torque_held) else None
+        state = StateSample(step, t_ns, *(np.asarray(a, dtype=float) for a in arrays), torque_held=held)
         if self._is_duplicate(state):
             detail = f"FlexJointState step {step}: the last one again"
             return self._reject(REJECT_STATE_DUPLICATE, detail, now_s)
@@ -294,6 +311,8 @@ class LoopSupervisor:
                 reason = RESTART_STEP_BACK  # a new plant run
             elif k > self._last_step + 1:
                 reason = RESTART_GAP  # lost states: the plant held the last torque over them
+            elif self._not_applied(state):
+                reason = RESTART_NOT_APPLIED  # our answer came too late: the plant held another torque
         need_force = self.controller is not None and (self._measured or reason is not None)
         force = self._forces.get(t_ns, _MISSING)
         if need_force and force is _MISSING:
@@ -349,9 +368,18 @@ class LoopSupervisor:
         else:
             torque = result.torque
         out.command = Command(k, state.t_ns, torque, CommandMode.ANSWER, result)
+        self._last_sent = torque
         self.samples += 1
         out.add_report(self._report(state.t_ns, level, message, force=restarted is not None))
         return out
+
+    def _not_applied(self, state: StateSample) -> bool:
+        """The state reports a held torque other than our last answer (late: the plant did not use it)."""
+        held, sent = state.torque_held, self._last_sent
+        if held is None or sent is None:
+            return False
+        scale = max(1.0, float(np.max(np.abs(sent))))
+        return bool(np.max(np.abs(held - sent)) > NOT_APPLIED_TOLERANCE * scale)
 
     def _substitute_force(self, k: int) -> np.ndarray | None:
         """lambda at sample k for a refused wrench: linear from the last two valid ones (the last one if only
@@ -367,7 +395,8 @@ class LoopSupervisor:
         return lam1 + (lam1 - lam0) * ((k - k1) / (k1 - k0)) if k1 != k0 else lam1
 
     def _restart(self, state: StateSample, lam: np.ndarray | None, out: Outcome) -> str | None:
-        """Bumpless (re)start at sample k: z from the measured motion, Gamma from the measured force.
+        """Bumpless (re)start at sample k: z from the measured motion, Gamma from the measured force, both
+        with the rates of the model under the held torque the state reports (bumpless.restart_point).
 
         Returns the reason, or None for the plain start from rest at k = 0."""
         assert self.controller is not None and self._reset_reason is not None
@@ -376,11 +405,16 @@ class LoopSupervisor:
         if lam is None:
             raise ValueError(f"no valid contact force to (re)start from at step {k}")
         t_s = k * self._h
-        # from rest at k = 0 (the plant's static start): z_0 = 0, exactly as simulate()
-        y_ddot = None if k == 0 else bumpless.task_acceleration(
-            self.controller, t_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam
-        )
-        self.controller.reset(t_s, state.theta, state.theta_dot, lam, y_ddot=y_ddot)
+        if k == 0:  # from rest (the plant's static start): z_0 = 0, exactly as simulate()
+            self.controller.reset(t_s, state.theta, state.theta_dot, lam)
+        else:  # from the measured state and, with the held torque the state reports, its rates
+            point = bumpless.restart_point(
+                self.controller, t_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam,
+                state.torque_held,
+            )
+            self.controller.reset(
+                t_s, state.theta, state.theta_dot, lam, point.y_ddot, point.y_dddot, point.lambda_dot
+            )
         self._reset_reason = None
         self.restarts[reason] += 1
         if reason == RESTART_START and k == 0:

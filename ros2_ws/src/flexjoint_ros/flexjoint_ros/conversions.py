@@ -1,6 +1,7 @@
 """numpy <-> message conversions at the boundary of the flexjoint nodes.
 
-Pure functions, no node state: each `*_msg` function fills the message given as `out` (preallocated at
+Pure functions, no node state (what a message may hold is checked by flexjoint_core.supervision, on the
+arrays these return): each `*_msg` function fills the message given as `out` (preallocated at
 configure time; a new one if None) and returns it; each reader returns new float64 arrays. Times travel as
 integer nanoseconds: sample k has the stamp t_k = k h rounded to 1 ns (`sample_time_ns`), so that two
 messages of one sample carry identical stamps and can be paired by equality.
@@ -12,7 +13,6 @@ check; float64 all the way (no rounding).
 from __future__ import annotations
 
 import array
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -87,8 +87,10 @@ def flexjoint_state_msg(
     psi_dot: np.ndarray,
     contact_force: np.ndarray,
     out: FlexJointState | None = None,
+    torque: np.ndarray | None = None,
 ) -> FlexJointState:
-    """FlexJointState of sample `step` at t_ns; contact_force is the plant's true lambda [N]."""
+    """FlexJointState of sample `step` at t_ns; contact_force is the plant's true lambda [N], torque the
+    torque held over the period that ended at this sample [N m] (None: left empty)."""
     out = FlexJointState() if out is None else out
     set_stamp(out.header.stamp, t_ns)
     out.step = int(step)
@@ -97,7 +99,13 @@ def flexjoint_state_msg(
     out.psi = _f64(psi)
     out.psi_dot = _f64(psi_dot)
     out.contact_force = _f64(contact_force)
+    out.torque = _f64(() if torque is None else torque)
     return out
+
+
+def held_torque(msg: FlexJointState) -> np.ndarray | None:
+    """The torque the plant held over the period ending at this state [N m], or None if not reported."""
+    return _np(msg.torque) if len(msg.torque) else None
 
 
 def flexjoint_state_arrays(
@@ -105,37 +113,6 @@ def flexjoint_state_arrays(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(theta, theta_dot, psi, psi_dot, contact_force) of a FlexJointState, as new arrays."""
     return _np(msg.theta), _np(msg.theta_dot), _np(msg.psi), _np(msg.psi_dot), _np(msg.contact_force)
-
-
-class MessageRejected(ValueError):
-    """A message refused at the boundary; `reason` is the short key the node counts it under."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        self.reason = reason
-        super().__init__(detail)
-
-
-REASON_LENGTH = "wrong length"
-REASON_NON_FINITE = "non-finite"
-
-
-def check_flexjoint_state(msg: FlexJointState, n: int, m: int) -> None:
-    """Refuse a state with wrong lengths or non-finite values: MessageRejected (a ValueError naming the
-    field), reason REASON_LENGTH or REASON_NON_FINITE. contact_force may be empty (no force sensor)."""
-    for name in ("theta", "theta_dot", "psi", "psi_dot"):
-        values = getattr(msg, name)
-        if len(values) != n or not all(math.isfinite(v) for v in values):
-            reason = REASON_LENGTH if len(values) != n else REASON_NON_FINITE
-            detail = f"FlexJointState.{name}: need {n} finite values, got {list(values)}"
-            raise MessageRejected(reason, detail)
-    force = msg.contact_force
-    if len(force) not in (0, m):
-        detail = f"FlexJointState.contact_force: need {m} values, got {list(force)}"
-        raise MessageRejected(REASON_LENGTH, detail)
-    if not all(math.isfinite(v) for v in force):
-        raise MessageRejected(
-            REASON_NON_FINITE, f"FlexJointState.contact_force: need {m} finite values, got {list(force)}"
-        )
 
 
 def joint_state_msg(
@@ -176,15 +153,6 @@ def normal_force(msg: WrenchStamped, normal: np.ndarray) -> np.ndarray:
     """lambda = n . f [N] of a contact wrench, as a (1,) array."""
     f = msg.wrench.force
     return np.array([float(normal[0]) * f.x + float(normal[1]) * f.y + float(normal[2]) * f.z])
-
-
-def check_wrench(msg: WrenchStamped) -> None:
-    """Refuse a contact wrench with a non-finite component (MessageRejected, reason REASON_NON_FINITE)."""
-    f, t = msg.wrench.force, msg.wrench.torque
-    values = (f.x, f.y, f.z, t.x, t.y, t.z)
-    if not all(math.isfinite(v) for v in values):
-        detail = f"WrenchStamped.wrench: need finite values, got {list(values)}"
-        raise MessageRejected(REASON_NON_FINITE, detail)
 
 
 # ---------------------------------------------------------------------------------------------- commands
