@@ -4,8 +4,8 @@ Lost states: the plant's fault injection (fault.drop_state_probability = 0.01, f
 /flexjoint/state messages. Lockstep: the plant's timeout holds the last torque over the lost sample and counts
 a miss; the controller sees the sample index jump k -> k + 2 and restarts bumplessly from the state it has
 (`bumpless.restart_point`, with the held torque the state reports). The run is reproduced exactly by
-`emulate` (the same operations in the core), and its tracking is compared with the loss-free simulate(). Realtime: the plant's timer holds the last torque;
-the same restart; the loop goes on.
+`emulate` (the same operations in the core), and its tracking is compared with the loss-free simulate().
+Realtime: the plant's timer holds the last torque; the same restart; the loop goes on.
 
 Watchdogs: the controller (no state for watchdog_timeout_s: ERROR, one holding command T = -K (theta - psi),
 then a bumpless restart when states return) and the plant (no torque answer for watchdog_timeout_s: ERROR,
