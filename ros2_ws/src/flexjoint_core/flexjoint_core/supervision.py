@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -196,7 +196,9 @@ class LoopSupervisor:
         return self._reject(REJECT_TRAJECTORY, f"trajectory refused ({kept}): {exc}", now_s)
 
     # ------------------------------------------------------------------------------------ samples
-    def offer_force(self, t_ns: int, force_n: np.ndarray, torque_nm: np.ndarray, now_s: float) -> Outcome:
+    def offer_force(
+        self, t_ns: int, force_n: Sequence[float], torque_nm: Sequence[float], now_s: float
+    ) -> Outcome:
         """The contact wrench of stamp t_ns: force f [N] (3,) and torque [N m] (3,) in the world frame."""
         if not self.active:
             return Outcome()
@@ -262,7 +264,8 @@ class LoopSupervisor:
                       f"h_s = {self._h:g} s")
             return self._reject(REJECT_STATE_STAMP, detail, now_s)
         held = np.asarray(torque_held, dtype=float) if len(torque_held) else None
-        state = StateSample(step, t_ns, *(np.asarray(a, dtype=float) for a in arrays), torque_held=held)
+        state = StateSample(step, t_ns, np.asarray(theta, dtype=float), np.asarray(theta_dot, dtype=float),
+                            np.asarray(psi, dtype=float), np.asarray(psi_dot, dtype=float), held)
         if self._is_duplicate(state):
             detail = f"FlexJointState step {step}: the last one again"
             return self._reject(REJECT_STATE_DUPLICATE, detail, now_s)

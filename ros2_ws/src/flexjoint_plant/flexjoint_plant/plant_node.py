@@ -156,7 +156,7 @@ class PlantNode(Node):
         self.watchdog_trips = 0
         self.watchdog_tripped = False
         self._last_answer_s = math.nan  # steady time of the last torque answering a sample
-        self._level = None  # of the last /diagnostics
+        self._level: bytes | None = None  # of the last /diagnostics
         self._diag_msg_stamp = conversions.clock_msg(0).clock
         self.wall_time_s = math.nan
         self.failure = ""  # why the run stopped early (the simulation diverged), "" if it did not
@@ -168,7 +168,7 @@ class PlantNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._configured_at = time.monotonic()
-        self._settle_since = None
+        self._settle_since: float | None = None
         self._start_timer = self.create_timer(START_POLL_S, self._maybe_start, clock=steady)
         self._timeout_timer = self.create_timer(
             self._timeout_s, self._on_timeout, clock=steady, autostart=False

@@ -15,7 +15,7 @@ makes a stop signal take effect within poll_s whatever happens to that wake-up.
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import TypeVar
 
 import rclpy
@@ -61,7 +61,7 @@ def exit_on_config_error(node_name: str, exc: ConfigError) -> None:
 def main(
     node_name: str,
     build: Callable[[], N],
-    args: Sequence[str] | None = None,
+    args: list[str] | None = None,
     *,
     until: Callable[[N], Future] | None = None,
     exit_status: Callable[[N], int] | None = None,
