@@ -8,7 +8,7 @@ ros2_ws/src/<pkg>/<pkg>/. Allowed edges between our packages (a package may alwa
     flexjoint_plant       -> ros, core, msgs      (node packages never import each other)
     flexjoint_controller  -> ros, core, msgs
     flexjoint_bag         -> ros, msgs
-    flexjoint_analysis    -> bag, core
+    flexjoint_analysis    -> bag, core, msgs  (msgs: sim_bag writes simulate() runs as bags of our messages)
     flexjoint_bench       -> core, ros, msgs, bag, analysis, and of the node packages only their node modules
                              (`<pkg>.<x>_node`, the classes a benchmark runs), never their other modules
     flexjoint_tools       -> core, ros, msgs      (the package being split into bag / analysis / bench)
@@ -30,7 +30,7 @@ ALLOWED = {
     "flexjoint_plant": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs"},
     "flexjoint_controller": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs"},
     "flexjoint_bag": {"flexjoint_ros", "flexjoint_msgs"},
-    "flexjoint_analysis": {"flexjoint_bag", "flexjoint_core"},
+    "flexjoint_analysis": {"flexjoint_bag", "flexjoint_core", "flexjoint_msgs"},
     "flexjoint_bench": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs", "flexjoint_bag",
                         "flexjoint_analysis", *NODE_PACKAGES},
     "flexjoint_tools": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs"},
