@@ -93,7 +93,7 @@ CASES = {
     "plant_flexibility_missing_joint": ("plant_node", "robot.flexibility_path:={missing_joint3}",
                                         "robot.flexibility_path[joints.joint3]", "for every URDF joint"),
     "plant_urdf_missing": ("plant_node", "robot.urdf_path:=/nonexistent/robot.urdf", "robot.urdf_path",
-                           "an existing URDF file"),
+                           "an existing file (looked for /nonexistent/robot.urdf)"),  # robot_files.resolve
     "plant_pose_length_mismatch": ("plant_node", "initial_pose_deg:=[-30.0,120.0]", "initial_pose_deg",
                                    "3 finite angles"),
     "plant_pose_off_surface": ("plant_node", "constraint.offset_m:=0.5", "initial_pose_deg",

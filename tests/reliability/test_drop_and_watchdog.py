@@ -76,11 +76,12 @@ def emulate(drops, duration_s=DURATION_S, overrides=None):
         out["lam"].append(lam)
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
         if k not in drops:
-            if k == 0:
-                ctl.reset(0.0, s.theta, s.theta_dot, lam)
-            elif k > last + 1:  # as the node: from the state, with the rates under the held torque it reports
-                p = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, held)
-                ctl.reset(k * h, s.theta, s.theta_dot, lam, p.y_ddot, p.y_dddot, p.lambda_dot)
+            if last < 0 or k > last + 1:
+                if k == 0:
+                    ctl.reset(0.0, s.theta, s.theta_dot, lam)
+                else:  # from the state and the held torque it reports, as the node does
+                    point = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, held)
+                    ctl.reset(k * h, s.theta, s.theta_dot, lam, point.y_ddot, point.y_dddot, point.lambda_dot)
             held = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
             last = k
         out["torque"].append(held)

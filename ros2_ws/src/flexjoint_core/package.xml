@@ -11,6 +11,8 @@
   <exec_depend>eigenpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- module mujoco (mujoco_plant.py, PyPI mujoco) has no rosdep key: it comes from pip
+       (requirements/python.txt). -->
   <export>
     <build_type>ament_python</build_type>
   </export>

@@ -14,7 +14,9 @@ from typing import Any
 import numpy as np
 
 from . import parameters
-from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory
+from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory, motion_start
+from .exceptions import ConfigError
+from .surface_assembly import task_row_kinds
 
 
 @dataclass
@@ -62,10 +64,24 @@ def scenario_names() -> list[str]:
 
 
 def load_params(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None):
-    """Validated parameters of each node for a scenario file, with optional per-node overrides."""
+    """Validated parameters of each node for a scenario file, with optional per-node overrides.
+
+    An override under the node `/**` applies to every node whose table declares the parameter, as `/**` in
+    the file does; an unknown node is refused."""
     raw = parameters.load_scenario_file(scenario_path(name_or_path))
+    tables = parameters.NODE_TABLES
     for node, values in (overrides or {}).items():
-        raw.setdefault(node, {}).update(values)
+        if node == "/**":
+            for name, value in values.items():
+                declared = [n for n, table in tables.items() if any(s.name == name for s in table)]
+                if not declared:
+                    raise ConfigError(name, value, "a parameter of " + ", ".join(tables))
+                for n in declared:
+                    raw[n][name] = value
+        elif node in tables:
+            raw[node].update(values)
+        else:
+            raise ConfigError("node", node, " | ".join(("/**", *tables)))
     return {
         node: parameters.validate(parameters.NODE_TABLES[node], raw[node]) for node in parameters.NODE_TABLES
     }
@@ -78,7 +94,8 @@ def simulate(
     params = load_params(name_or_path, overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
-    trajectory = build_trajectory(tp)
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)  # for NaN start values (kind segments)
+    trajectory = build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
     controller = build_controller(cp, trajectory)
     plant, state = setup.plant, setup.state0
     n, m = setup.robot.n, setup.constraint.m
@@ -144,6 +161,8 @@ def simulate(
         "wall_time_s": wall,
         "iteration_histogram": dict(sorted(controller.iteration_counts.items())),
         "joint_names": list(setup.robot.joint_names),
+        "task_rows": list(task_row_kinds(controller.task)),
+        "boundaries_s": sorted({b for p in (*trajectory.motion, *trajectory.force) for b in p.boundaries}),
     }
     return SimulationResult(
         t=t,
