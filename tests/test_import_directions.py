@@ -38,7 +38,8 @@ ALLOWED = {
 # Python module -> the package.xml key that provides it (rosdep keys); ROS packages map to themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "pinocchio": "pinocchio", "eigenpy": "eigenpy"}
-PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco"}  # no rosdep key: named in a package.xml comment instead
+# no rosdep key (from pip): named in a package.xml comment instead
+PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco"}
 
 
 def _python_packages() -> list[Path]:
