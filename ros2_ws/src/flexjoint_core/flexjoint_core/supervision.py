@@ -7,9 +7,11 @@ calls it and publishes what it returns. Per sample k (t_k = k h_s):
   and a contact force (finite wrench; lambda = n . f), and pair them by stamp (force_source = measured, and
   every (re)start, needs the force of the state's stamp; other force sources step on the state alone);
 - detect a (re)start: the first state after a trajectory (`start`), a new trajectory, a sample index that goes
-  back (a new plant run), a gap in it (lost states), the first state after the watchdog tripped, the first
-  state after a re-activation; a (re)start resets the controller bumplessly (`bumpless.task_acceleration`,
-  Gamma from the measured force; at k = 0 from rest, as simulate());
+  back (a new plant run), a gap in it (lost states), the first state after the watchdog tripped, a state
+  whose reported held torque is not the last answer (`torque not applied`), the first state after a
+  re-activation; a (re)start resets the controller bumplessly (z from the measured motion, Gamma from the
+  measured force, with their rates under the held torque: `bumpless.restart_point`; at k = 0 from rest, as
+  simulate());
 - choose: answer with the controller's torque; hold (T = -K (theta - psi) of the controller's model, the
   rotors stay still: before a trajectory with the robot at rest, after a failed step); or skip (not answered:
   no torque subscriber heard yet mid-run, a moving robot before the trajectory, inactive) so that the plant
@@ -34,14 +36,11 @@ import numpy as np
 from . import bumpless
 from .controller import ImplicitInverseDynamicsController, StepResult
 from .exceptions import ConfigError, ConvergenceError
+from .sample_checks import STATE_ARRAYS, StateSample, check_state, check_wrench
 from .supervision_outcome import (
     REJECT_REASONS,
     REJECT_STATE_DUPLICATE,
-    REJECT_STATE_LENGTH,
-    REJECT_STATE_NON_FINITE,
-    REJECT_STATE_STAMP,
     REJECT_TRAJECTORY,
-    REJECT_WRENCH_NON_FINITE,
     RESTART_ACTIVATE,
     RESTART_GAP,
     RESTART_NOT_APPLIED,
@@ -63,7 +62,6 @@ from .trajectory import HybridTrajectory, trajectory_to_dict
 DIAGNOSTICS_EVERY = 100  # samples between two periodic reports
 PAIRING_BUFFER = 8  # states / forces kept while waiting for their partner
 REJECT_DIAGNOSTICS_PERIOD_S = 0.1  # a flood of refused messages reports at most this often
-REST_RATE_RAD_S = 1e-6  # a state with all |theta'|, |psi'| below this is at rest
 NOT_APPLIED_TOLERANCE = 1e-9  # relative difference of the reported held torque from our last answer
 
 
@@ -84,27 +82,8 @@ class SupervisorConfig:
             raise ConfigError("watchdog_timeout_s", self.watchdog_timeout_s, "float > 0")
 
 
-@dataclass(frozen=True)
-class StateSample:
-    """A validated state of sample `step` (stamp t_ns [ns]); angles [rad], rates [rad/s]; torque_held: the
-    torque the plant held over the period that ended at this sample [N m] (None: not reported)."""
-
-    step: int
-    t_ns: int
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    psi: np.ndarray
-    psi_dot: np.ndarray
-    torque_held: np.ndarray | None = None
-
-    def at_rest(self) -> bool:
-        return bool(np.all(np.abs(self.theta_dot) <= REST_RATE_RAD_S) and
-                    np.all(np.abs(self.psi_dot) <= REST_RATE_RAD_S))
-
-
 _EMPTY = np.zeros(0)
 _MISSING = object()  # no force of this stamp yet (None: its wrench was refused)
-_ARRAYS = ("theta", "theta_dot", "psi", "psi_dot")
 
 
 class LoopSupervisor:
@@ -204,10 +183,9 @@ class LoopSupervisor:
             return Outcome()
         values = [float(v) for v in (*force_n, *torque_nm)]
         out = Outcome()
-        if not all(math.isfinite(v) for v in values):
-            detail = (f"WrenchStamped.wrench: need finite values, got {values} (stamp {t_ns * 1e-9:.6f} s): "
-                      "stepping with the extrapolated force")
-            out = self._reject(REJECT_WRENCH_NON_FINITE, detail, now_s)
+        refused = check_wrench(t_ns, values)
+        if refused is not None:
+            out = self._reject(*refused, now_s)
             self._forces[t_ns] = None
         else:
             n, f = self._normal, values
@@ -235,34 +213,11 @@ class LoopSupervisor:
         if not self.active:
             self.unanswered_inactive += 1
             return Outcome()
-        n, m = self.config.n, self.config.m
         arrays = (theta, theta_dot, psi, psi_dot)
-        for name, values in zip(_ARRAYS, arrays, strict=True):
-            if len(values) != n or not np.all(np.isfinite(values)):
-                reason = REJECT_STATE_LENGTH if len(values) != n else REJECT_STATE_NON_FINITE
-                got = _floats(values)
-                detail = f"FlexJointState.{name}: need {n} finite values, got {got} (step {step})"
-                return self._reject(reason, detail, now_s)
-        if len(contact_force) not in (0, m):
-            got = _floats(contact_force)
-            detail = f"FlexJointState.contact_force: need {m} values, got {got} (step {step})"
-            return self._reject(REJECT_STATE_LENGTH, detail, now_s)
-        if not np.all(np.isfinite(contact_force)):
-            detail = (f"FlexJointState.contact_force: need {m} finite values, got {_floats(contact_force)} "
-                      f"(step {step})")
-            return self._reject(REJECT_STATE_NON_FINITE, detail, now_s)
-        if len(torque_held) not in (0, n):
-            got = _floats(torque_held)
-            detail = f"FlexJointState.torque: need {n} values or none, got {got} (step {step})"
-            return self._reject(REJECT_STATE_LENGTH, detail, now_s)
-        if not np.all(np.isfinite(torque_held)):
-            got = _floats(torque_held)
-            detail = f"FlexJointState.torque: need {n} finite values, got {got} (step {step})"
-            return self._reject(REJECT_STATE_NON_FINITE, detail, now_s)
-        if abs(t_ns - step * self._h * 1e9) > 0.5 * self._h * 1e9:
-            detail = (f"FlexJointState step {step} at {t_ns * 1e-9:.6f} s: not k h_s with "
-                      f"h_s = {self._h:g} s")
-            return self._reject(REJECT_STATE_STAMP, detail, now_s)
+        c = self.config
+        refused = check_state(c.n, c.m, c.h_s, step, t_ns, arrays, contact_force, torque_held)
+        if refused is not None:
+            return self._reject(*refused, now_s)
         held = np.asarray(torque_held, dtype=float) if len(torque_held) else None
         state = StateSample(step, t_ns, np.asarray(theta, dtype=float), np.asarray(theta_dot, dtype=float),
                             np.asarray(psi, dtype=float), np.asarray(psi_dot, dtype=float), held)
@@ -284,7 +239,7 @@ class LoopSupervisor:
             last is not None
             and state.step == last.step
             and state.t_ns == last.t_ns
-            and all(np.array_equal(getattr(state, f), getattr(last, f)) for f in _ARRAYS)
+            and all(np.array_equal(getattr(state, f), getattr(last, f)) for f in STATE_ARRAYS)
         )
 
     def _answer(self, t_ns: int) -> Outcome:
@@ -530,7 +485,3 @@ def _trim(buffer: OrderedDict) -> None:
     while len(buffer) > PAIRING_BUFFER:
         buffer.popitem(last=False)
 
-
-def _floats(values: np.ndarray) -> list[float]:
-    """Values as plain floats, for a message naming what was received."""
-    return [float(v) for v in values]
