@@ -188,3 +188,21 @@ def test_autostart_configures_and_activates_in_the_constructor(ros):
     probe, _, _ = _probe(context, add)
     assert Lifecycle(probe, executor).state() == (State.PRIMARY_STATE_ACTIVE, "active")
     assert controller.supervisor is not None and controller.supervisor.active
+
+
+def test_a_new_trajectory_builds_only_the_controller_from_the_models_of_configure(ros):
+    context, executor, add = ros
+    controller = add(ControllerNode(
+        cli_args=["--ros-args", "--params-file", str(scenario_path("ideal"))], context=context
+    ))
+    _, pubs, _ = _probe(context, add)
+    params = load_params("ideal")["flexjoint_trajectory"]
+    pubs["trajectory"].publish(conversions.trajectory_to_msg(build_trajectory(params)))
+    assert _spin_until(executor, lambda: controller.controller is not None, 10.0)
+    first = controller.controller
+    longer = build_trajectory({**params, "trajectory.t2_s": 0.5})
+    pubs["trajectory"].publish(conversions.trajectory_to_msg(longer))
+    assert _spin_until(executor, lambda: controller.controller is not first, 10.0)
+    second = controller.controller
+    assert second.model is first.model and second.constraint is first.constraint  # no URDF parsed again
+    assert second.trajectory.end_time_s > first.trajectory.end_time_s
