@@ -20,11 +20,11 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 
-from flexjoint_controller import topics
 from flexjoint_core.assembly import DEFAULT_FLEXIBILITY
 from flexjoint_core.simulation import scenario_path
 from flexjoint_msgs.msg import FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_ros import topics
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
@@ -94,7 +94,7 @@ CASES = {
     "plant_flexibility_missing_joint": ("plant_node", "robot.flexibility_path:={missing_joint3}",
                                         "robot.flexibility_path[joints.joint3]", "for every URDF joint"),
     "plant_urdf_missing": ("plant_node", "robot.urdf_path:=/nonexistent/robot.urdf", "robot.urdf_path",
-                           "an existing URDF file"),
+                           "an existing file (looked for /nonexistent/robot.urdf)"),  # robot_files.resolve
     "plant_pose_length_mismatch": ("plant_node", "initial_pose_deg:=[-30.0,120.0]", "initial_pose_deg",
                                    "3 finite angles"),
     "plant_pose_off_surface": ("plant_node", "constraint.offset_m:=0.5", "initial_pose_deg",
