@@ -34,6 +34,20 @@ from .surfaces import ConstraintModel, MapTerms, TaskModel
 from .trajectory import HybridTrajectory
 
 
+class Iteration(StrEnum):
+    """How eq (29) is solved for theta'_{k+1}."""
+
+    FUNCTIONAL = "functional"  # the paper's functional iteration (this module)
+    NEWTON = "newton"  # Newton's method on the same residual (the compiled controller only)
+
+    @classmethod
+    def parse(cls, value: str | Iteration) -> Iteration:
+        try:
+            return cls(value)
+        except ValueError:
+            raise ConfigError("iteration", value, " | ".join(s.value for s in cls)) from None
+
+
 class ForceSource(StrEnum):
     """Which contact force lambda_k eq (23) feeds back."""
 
@@ -56,7 +70,8 @@ class ControllerConfig:
     h_s: sample period [s]; tolerance: epsilon of eq (29) on |theta'^(i+1) - theta'^(i)| [rad/s];
     max_iterations: cap of eq (29) (ConvergenceError beyond); torque_limit_nm: symmetric limit per joint
     (inf: none); warm_start: start eq (29) from theta'_k plus the previous step's increment, not theta'_k
-    (the paper's start); the converged solution is the same to the tolerance.
+    (the paper's start); the converged solution is the same to the tolerance; iteration: functional (the
+    paper's) or newton (compiled controller only, flexjoint_core.compiled).
     """
 
     h_s: float
@@ -66,6 +81,7 @@ class ControllerConfig:
     max_iterations: int = 20
     torque_limit_nm: tuple[float, ...] | None = None
     warm_start: bool = False
+    iteration: Iteration = Iteration.FUNCTIONAL
 
     def __post_init__(self) -> None:
         if not (isinstance(self.h_s, (int, float)) and math.isfinite(self.h_s) and 0.0 < self.h_s <= 0.1):
@@ -75,6 +91,7 @@ class ControllerConfig:
         if not (isinstance(self.max_iterations, int) and 1 <= self.max_iterations <= 1000):
             raise ConfigError("max_iterations", self.max_iterations, "integer 1..1000")
         object.__setattr__(self, "force_source", ForceSource.parse(self.force_source))
+        object.__setattr__(self, "iteration", Iteration.parse(self.iteration))
         if self.torque_limit_nm is not None:
             lim = tuple(float(v) for v in self.torque_limit_nm)
             if any(not (v > 0.0) or math.isnan(v) for v in lim):
@@ -104,6 +121,30 @@ class StepResult:
     timings_s: dict[str, float] = field(default_factory=dict)
 
 
+def check_setup(
+    model: RobotModel,
+    constraint: ConstraintModel,
+    task: TaskModel,
+    trajectory: HybridTrajectory,
+    config: ControllerConfig,
+) -> tuple[int, int]:
+    """(n, m) after checking that the task, trajectory, gains and limit fit the robot and the constraint."""
+    n, m = model.n, constraint.m
+    if task.dim != n - m:
+        raise ConfigError("task", task.dim, f"n - m = {n - m} motion coordinates")
+    if len(trajectory.motion) != n - m:
+        raise ConfigError("trajectory.motion", len(trajectory.motion), f"{n - m} channels")
+    if len(trajectory.force) != m:
+        raise ConfigError("trajectory.force", len(trajectory.force), f"{m} channels")
+    if config.gains.C.shape != (5, n - m) or config.gains.B.shape != (3, m):
+        raise ConfigError(
+            "gains", (config.gains.C.shape, config.gains.B.shape), f"C (5, {n - m}) and B (3, {m})"
+        )
+    if config.torque_limit_nm is not None and len(config.torque_limit_nm) not in (1, n):
+        raise ConfigError("torque_limit_nm", config.torque_limit_nm, f"1 or {n} values")
+    return n, m
+
+
 class ImplicitInverseDynamicsController:
     """Hybrid force/motion controller of section 3 for n joints and m constraints.
 
@@ -123,19 +164,9 @@ class ImplicitInverseDynamicsController:
         trajectory: HybridTrajectory,
         config: ControllerConfig,
     ) -> None:
-        n, m = model.n, constraint.m
-        if task.dim != n - m:
-            raise ConfigError("task", task.dim, f"n - m = {n - m} motion coordinates")
-        if len(trajectory.motion) != n - m:
-            raise ConfigError("trajectory.motion", len(trajectory.motion), f"{n - m} channels")
-        if len(trajectory.force) != m:
-            raise ConfigError("trajectory.force", len(trajectory.force), f"{m} channels")
-        if config.gains.C.shape != (5, n - m) or config.gains.B.shape != (3, m):
-            raise ConfigError(
-                "gains", (config.gains.C.shape, config.gains.B.shape), f"C (5, {n - m}) and B (3, {m})"
-            )
-        if config.torque_limit_nm is not None and len(config.torque_limit_nm) not in (1, n):
-            raise ConfigError("torque_limit_nm", config.torque_limit_nm, f"1 or {n} values")
+        n, m = check_setup(model, constraint, task, trajectory, config)
+        if config.iteration is not Iteration.FUNCTIONAL:
+            raise ConfigError("iteration", config.iteration.value, "functional (newton: implementation compiled)")
         self.model, self.constraint, self.task, self.trajectory, self.config = (
             model,
             constraint,

@@ -1,0 +1,214 @@
+"""The compiled controller: the whole step of ImplicitInverseDynamicsController in one native call.
+
+`CompiledController` has the interface of `controller.ImplicitInverseDynamicsController` (same constructor,
+reset, step -> StepResult, motion_coordinates, iteration_counts) and computes the same step in C++
+(ros2_ws/src/flexjoint_kernels: eqs (5), (24)-(26), (28), the command generators (21), (23) with their jump
+absorption, (29), (27), (17), the torque limit), writing into a buffer allocated here at construction. The
+Python controller stays the readable reference; tests hold the two equal to 1e-9 N m at every sample.
+Beyond the reference: `config.iteration = newton` solves eq (29) by Newton's method.
+
+`make_controller(..., implementation="compiled" | "python")` picks one; "compiled" without the extension,
+or with a map kind the kernels do not implement, raises ConfigError (no silent fallback).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .command_generator import force_gains, motion_gains
+from .controller import (
+    ControllerConfig,
+    ForceSource,
+    ImplicitInverseDynamicsController,
+    Iteration,
+    StepResult,
+    check_setup,
+)
+from .exceptions import ConfigError, ConvergenceError
+from .kernels import load_kernels, native_maps, native_profiles, native_robot
+from .robot_model import RobotModel
+from .surfaces import ConstraintModel, TaskModel
+from .trajectory import HybridTrajectory
+
+__all__ = ["IMPLEMENTATIONS", "CompiledController", "make_controller"]
+
+IMPLEMENTATIONS = ("compiled", "python")
+_SOURCES = {ForceSource.MEASURED: 0, ForceSource.ROTOR_ENCODER: 1, ForceSource.CONSISTENT: 2}
+_PARTS = ("dynamics", "consistency_and_force", "command_generators", "iteration", "rotor_and_torque")
+_ARRAYS = (
+    ("torque", "n"),
+    ("y", "c"),
+    ("y_dot", "c"),
+    ("y_desired", "c"),
+    ("lambda_used", "m"),
+    ("lambda_desired", "m"),
+    ("z", "c"),
+    ("gamma", "m"),
+    ("psi_consistent", "n"),
+    ("theta_dot_next", "n"),
+    ("psi_dot_next", "n"),
+)
+# step status codes of the kernel (controller.hpp StepStatus)
+_NON_FINITE_STATE, _NON_FINITE_ROTOR, _MISSING_FORCE, _NOT_CONVERGED = 1, 2, 3, 4
+
+
+class CompiledController:
+    """ImplicitInverseDynamicsController computed by the native kernel (same arguments and results)."""
+
+    def __init__(
+        self,
+        model: RobotModel,
+        constraint: ConstraintModel,
+        task: TaskModel,
+        trajectory: HybridTrajectory,
+        config: ControllerConfig,
+    ) -> None:
+        n, m = check_setup(model, constraint, task, trajectory, config)
+        k = load_kernels()
+        self._kernels = k
+        self.model, self.constraint, self.task, self.trajectory, self.config = (
+            model,
+            constraint,
+            task,
+            trajectory,
+            config,
+        )
+        self.n, self.m = n, m
+        limit = (
+            np.zeros(0)
+            if config.torque_limit_nm is None
+            else np.broadcast_to(np.asarray(config.torque_limit_nm, dtype=float), (n,)).copy()
+        )
+        motion, motion_names = native_profiles(trajectory.motion)
+        force, force_names = native_profiles(trajectory.force)
+        self._native = k.Controller(
+            native_robot(model),
+            native_maps(constraint, task, n),
+            m,
+            np.asarray(motion_gains(config.gains.C), dtype=float),
+            motion,
+            motion_names,
+            np.asarray(force_gains(config.gains.B), dtype=float),
+            force,
+            force_names,
+            float(config.h_s),
+            _SOURCES[config.force_source],
+            float(config.tolerance),
+            int(config.max_iterations),
+            limit,
+            bool(config.warm_start),
+            config.iteration is Iteration.NEWTON,
+        )
+        layout = self._native.layout()
+        sizes = {"n": n, "m": m, "c": n - m}
+        self._slices = tuple((name, slice(layout[name], layout[name] + sizes[d])) for name, d in _ARRAYS)
+        self._scalars = (layout["iterations"], layout["residual"], layout["saturated"], layout["compute_time_s"])
+        self._parts = slice(layout["parts"], layout["parts"] + len(_PARTS))
+        self._out = np.zeros(layout["size"])  # caller-owned output buffer: the kernel writes, never allocates
+        self._no_force = np.zeros(0)
+        self._reset_done = False
+
+    @property
+    def iteration_counts(self) -> dict[int, int]:
+        """{iterations of eq (29): number of steps} (a fresh dict)."""
+        return {i: int(c) for i, c in enumerate(self._native.iteration_counts()) if c}
+
+    def motion_coordinates(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> tuple:
+        """y, y' (eqs 5a, 5b) and |g| at a state, as copies."""
+        value, R, rate, _, _ = self._native.evaluate_maps(theta, theta_dot, t_s)
+        m = self.m
+        return value[m:].copy(), R[m:] @ theta_dot + rate[m:], float(np.linalg.norm(value[:m]))
+
+    def reset(
+        self,
+        t_s: float,
+        theta: np.ndarray,
+        theta_dot: np.ndarray,
+        lambda_measured: np.ndarray,
+        y_ddot: np.ndarray | None = None,
+    ) -> None:
+        """As ImplicitInverseDynamicsController.reset: a bumpless start; refuses a singular [E; P]."""
+        R = self._native.evaluate_maps(theta, theta_dot, t_s)[1]
+        cond = np.linalg.cond(R)
+        if not np.isfinite(cond) or cond > 1e10:
+            raise ConfigError(
+                "initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})"
+            )
+        z0 = np.zeros(self.n - self.m) if y_ddot is None else np.asarray(y_ddot, dtype=float)
+        gamma0 = np.broadcast_to(np.asarray(lambda_measured, dtype=float), (self.m,)).copy()
+        self._native.reset(float(t_s), np.broadcast_to(z0, (self.n - self.m,)).copy(), gamma0)
+        self._reset_done = True
+
+    def step(
+        self,
+        k: int,
+        t_s: float,
+        theta: np.ndarray,
+        theta_dot: np.ndarray,
+        psi: np.ndarray,
+        psi_dot: np.ndarray,
+        lambda_measured: np.ndarray | None,
+    ) -> StepResult:
+        """T_{k+1} from the measurements at sample k, as ImplicitInverseDynamicsController.step (same errors:
+        ValueError on non-finite input or a missing measured force, ConvergenceError if (29) does not converge)."""
+        if not self._reset_done:
+            raise RuntimeError("reset() must be called before step()")
+        has_force = lambda_measured is not None
+        lam = lambda_measured if has_force else self._no_force
+        if has_force and type(lam) is not np.ndarray:
+            lam = np.asarray(lam, dtype=float).reshape(-1)
+        out = self._out
+        try:
+            status = self._native.step(t_s, theta, theta_dot, psi, psi_dot, lam, has_force, out)
+        except self._kernels.LinAlgError as exc:
+            raise np.linalg.LinAlgError(str(exc)) from None
+        if status:
+            self._raise(status, k)
+        o = out.copy()
+        i_it, i_res, i_sat, i_time = self._scalars
+        arrays = {name: o[s] for name, s in self._slices}
+        return StepResult(
+            **arrays,
+            iterations=int(o[i_it]),
+            residual=float(o[i_res]),
+            saturated=bool(o[i_sat]),
+            compute_time_s=float(o[i_time]),
+            timings_s=dict(zip(_PARTS, o[self._parts].tolist(), strict=True)),
+        )
+
+    def _raise(self, status: int, k: int) -> None:
+        if status == _NON_FINITE_STATE:
+            raise ValueError(f"non-finite measured state at step {k}")
+        if status == _NON_FINITE_ROTOR:
+            raise ValueError(f"non-finite rotor position at step {k}")
+        if status == _MISSING_FORCE:
+            raise ValueError(f"measured force source needs a finite contact force at step {k}")
+        if status == _NOT_CONVERGED:
+            cfg = self.config
+            _, i_res, _, _ = self._scalars
+            raise ConvergenceError(
+                step=k, iterations=cfg.max_iterations, residual=float(self._out[i_res]), tolerance=cfg.tolerance
+            )
+        raise RuntimeError(f"compiled controller: unknown status {status} at step {k}")
+
+
+def make_controller(
+    model: RobotModel,
+    constraint: ConstraintModel,
+    task: TaskModel,
+    trajectory: HybridTrajectory,
+    config: ControllerConfig,
+    implementation: str = "compiled",
+) -> CompiledController | ImplicitInverseDynamicsController:
+    """The controller of the given implementation: "compiled" (the native kernel) or "python" (the reference).
+
+    Raises:
+        ConfigError: unknown implementation; "compiled" without the extension built or with a constraint or
+            task kind the kernels do not implement; "python" with iteration newton.
+    """
+    if implementation == "compiled":
+        return CompiledController(model, constraint, task, trajectory, config)
+    if implementation == "python":
+        return ImplicitInverseDynamicsController(model, constraint, task, trajectory, config)
+    raise ConfigError("implementation", implementation, " | ".join(IMPLEMENTATIONS))
+
