@@ -64,6 +64,27 @@ PY
   rm -f "$root/ros2_ws/.build-stamp"
 fi
 
+# Native kernels (ros2_ws/src/flexjoint_kernels, COLCON_IGNORE): plain CMake against the pin wheel's C++
+# Pinocchio, installed into the venv's site-packages as the module flexjoint_kernels. Rebuilt only when its
+# sources or the pinned dependencies change (stamp), or the module is missing.
+kdir="$root/ros2_ws/src/flexjoint_kernels"
+site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+cmeel_prefix="$("$venv/bin/python" -c 'import cmeel, os; print(os.path.realpath(os.path.join(os.path.dirname(cmeel.__file__), "..", "cmeel.prefix")))')"
+kwant="$( (cd "$kdir" && find . -type f -print0 | sort -z | xargs -0 cat; cat "$stamp") | sha256sum | cut -c1-16)"
+kstamp="$venv/.flexjoint-kernels"
+if [ ! -f "$kstamp" ] || [ "$(cat "$kstamp")" != "$kwant" ] || ! compgen -G "$site/flexjoint_kernels*.so" >/dev/null; then
+  echo "[setup] building the native kernels (flexjoint_kernels; 1-2 min on a quiet machine)"
+  kbuild="$venv/build/flexjoint_kernels"
+  klog="$venv/build/flexjoint_kernels.log"
+  mkdir -p "$kbuild"
+  {
+    cmake -S "$kdir" -B "$kbuild" -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$venv/bin/python" \
+      -DCMEEL_PREFIX="$cmeel_prefix" -DCMAKE_INSTALL_PREFIX="$site" \
+      && cmake --build "$kbuild" -j 2 && cmake --install "$kbuild"
+  } >"$klog" 2>&1 || { tail -n 40 "$klog"; echo "[setup] kernel build failed; full log: $klog" >&2; exit 1; }
+  echo "$kwant" > "$kstamp"
+fi
+
 # colcon build only when a package source is newer than the last build
 ws="$root/ros2_ws"
 bstamp="$ws/.build-stamp"
