@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .compiled import CompiledController, make_controller
+from .compiled_plant import make_plant
 from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
 from .exceptions import ConfigError
 from .gains import Gains
@@ -171,13 +173,19 @@ def build_plant(params: dict[str, Any]) -> PlantSetup:
     robot = build_robot(params)
     theta0 = initial_pose(params, robot)
     constraint, task = build_surface(params, robot, theta0)
-    plant = FlexJointPlant(robot, constraint, h_s=params["h_s"], substeps=params["substeps"])
+    plant = make_plant(
+        robot,
+        constraint,
+        h_s=params["h_s"],
+        substeps=params["substeps"],
+        implementation=params["implementation"],
+    )
     return PlantSetup(robot, plant, static_equilibrium(robot, theta0), constraint, task)
 
 
 def build_controller(
     params: dict[str, Any], trajectory: HybridTrajectory
-) -> ImplicitInverseDynamicsController:
+) -> ImplicitInverseDynamicsController | CompiledController:
     model = build_robot(
         params,
         mass_scale=params["model_error.mass_scale"],
@@ -198,5 +206,6 @@ def build_controller(
         max_iterations=params["max_iterations"],
         torque_limit_nm=None if all(math.isinf(v) for v in limit) else tuple(limit),
         warm_start=params["warm_start"],
+        iteration=params["iteration"],
     )
-    return ImplicitInverseDynamicsController(model, constraint, task, trajectory, config)
+    return make_controller(model, constraint, task, trajectory, config, params["implementation"])

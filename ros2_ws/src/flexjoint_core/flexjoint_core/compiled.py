@@ -102,7 +102,12 @@ class CompiledController:
         layout = self._native.layout()
         sizes = {"n": n, "m": m, "c": n - m}
         self._slices = tuple((name, slice(layout[name], layout[name] + sizes[d])) for name, d in _ARRAYS)
-        self._scalars = (layout["iterations"], layout["residual"], layout["saturated"], layout["compute_time_s"])
+        self._scalars = (
+            layout["iterations"],
+            layout["residual"],
+            layout["saturated"],
+            layout["compute_time_s"],
+        )
         self._parts = slice(layout["parts"], layout["parts"] + len(_PARTS))
         self._out = np.zeros(layout["size"])  # caller-owned output buffer: the kernel writes, never allocates
         self._no_force = np.zeros(0)
@@ -149,8 +154,10 @@ class CompiledController:
         psi_dot: np.ndarray,
         lambda_measured: np.ndarray | None,
     ) -> StepResult:
-        """T_{k+1} from the measurements at sample k, as ImplicitInverseDynamicsController.step (same errors:
-        ValueError on non-finite input or a missing measured force, ConvergenceError if (29) does not converge)."""
+        """T_{k+1} from the measurements at sample k, as ImplicitInverseDynamicsController.step.
+
+        Same errors: ValueError on non-finite input or a missing measured force, ConvergenceError if eq (29)
+        does not converge."""
         if not self._reset_done:
             raise RuntimeError("reset() must be called before step()")
         has_force = lambda_measured is not None
@@ -187,7 +194,10 @@ class CompiledController:
             cfg = self.config
             _, i_res, _, _ = self._scalars
             raise ConvergenceError(
-                step=k, iterations=cfg.max_iterations, residual=float(self._out[i_res]), tolerance=cfg.tolerance
+                step=k,
+                iterations=cfg.max_iterations,
+                residual=float(self._out[i_res]),
+                tolerance=cfg.tolerance,
             )
         raise RuntimeError(f"compiled controller: unknown status {status} at step {k}")
 
@@ -211,4 +221,3 @@ def make_controller(
     if implementation == "python":
         return ImplicitInverseDynamicsController(model, constraint, task, trajectory, config)
     raise ConfigError("implementation", implementation, " | ".join(IMPLEMENTATIONS))
-

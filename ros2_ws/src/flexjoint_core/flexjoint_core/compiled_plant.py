@@ -32,7 +32,9 @@ class CompiledPlant(FlexJointPlant):
         super().__init__(robot, constraint, h_s=h_s, substeps=substeps)
         k = load_kernels()
         self._kernels = k
-        self._native = k.Plant(native_robot(robot), native_maps(constraint, None, robot.n), self.h_s, self.substeps)
+        self._native = k.Plant(
+            native_robot(robot), native_maps(constraint, None, robot.n), self.h_s, self.substeps
+        )
 
     def _accel(self, theta, theta_dot, psi, psi_dot, torque, t):
         """theta_dd, psi_dd, lambda of eq (30) at one state (the native evaluation)."""
@@ -44,7 +46,7 @@ class CompiledPlant(FlexJointPlant):
             raise np.linalg.LinAlgError(str(exc)) from None
 
     def step(self, state: PlantState, torque: np.ndarray) -> PlantState:
-        """As FlexJointPlant.step: one period h_s with the torque held, RK4; a new state (views of one array)."""
+        """As FlexJointPlant.step: one period h_s, torque held, RK4; a new state (views of one array)."""
         tau = np.array(torque, dtype=float)
         if tau.shape != (self._n,) or not np.isfinite(tau).all():
             raise ValueError(f"torque: got {tau!r}; accepted: {self._n} finite values [N m]")

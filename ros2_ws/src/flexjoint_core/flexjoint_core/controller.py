@@ -166,7 +166,9 @@ class ImplicitInverseDynamicsController:
     ) -> None:
         n, m = check_setup(model, constraint, task, trajectory, config)
         if config.iteration is not Iteration.FUNCTIONAL:
-            raise ConfigError("iteration", config.iteration.value, "functional (newton: implementation compiled)")
+            raise ConfigError(
+                "iteration", config.iteration.value, "functional (newton: implementation compiled)"
+            )
         self.model, self.constraint, self.task, self.trajectory, self.config = (
             model,
             constraint,
@@ -341,8 +343,11 @@ class ImplicitInverseDynamicsController:
         if src is ForceSource.MEASURED:
             lam_k = np.asarray(lambda_measured, dtype=float).copy()
         else:
-            psi_used = psi if src is ForceSource.ROTOR_ENCODER else psi_k
-            f = -(Q + spring_damping + self._K * (theta - psi_used))
+            if src is ForceSource.ROTOR_ENCODER:
+                f = -(Q + spring_damping + self._K * (theta - psi))
+            else:  # psi_k of eq (26): K (theta - psi_k) = -link_force, used as such (theta - psi_k would
+                # cancel theta's digits and leave |K| ulp(theta) ~ 1e-12 N m of noise in lambda_k)
+                f = -(Q + spring_damping - link_force)
             lam_k = contact_force(M, g.jac, f, bias_g)
         t2 = time.perf_counter()
 

@@ -1,5 +1,5 @@
-"""The native kernels (`flexjoint_kernels`, built by `make setup` from ros2_ws/src/flexjoint_kernels): loading,
-and the translation of the core's robot and maps into their C++ counterparts.
+"""The native kernels (`flexjoint_kernels`, built by `make setup` from ros2_ws/src/flexjoint_kernels):
+loading, and the translation of the core's robot and maps into their C++ counterparts.
 
 The robot goes over as arrays read from its pinocchio.Model (per joint: parent, joint type RX/RY/RZ or
 RevoluteUnaligned with its axis, placement, inertia, armature; the end point frame's parent joint and
@@ -158,4 +158,3 @@ def native_profiles(profiles: tuple[Profile, ...]) -> tuple[list[list[tuple]], l
         for p in profiles
     ]
     return segments, [p.name for p in profiles]
-

@@ -96,6 +96,12 @@ PLANT = COMMON + (
     _p(
         "wait_for_subscribers", 0, "lockstep: wait until this many torque publishers are matched", lo=0, hi=16
     ),
+    _p(
+        "implementation",
+        "compiled",
+        "plant step: compiled (native kernel, built by make setup) | python (the reference)",
+        choices=("compiled", "python"),
+    ),
 )
 
 CONTROLLER = COMMON + (
@@ -141,6 +147,18 @@ CONTROLLER = COMMON + (
     _p("tolerance", 1e-10, "epsilon of the functional iteration (29) [rad/s]", lo=0.0, lo_open=True, hi=1.0),
     _p("max_iterations", 20, "iteration cap of (29); exceeding it is an error", lo=1, hi=1000),
     _p("warm_start", False, "start (29) from theta'_k plus the previous increment instead of theta'_k"),
+    _p(
+        "implementation",
+        "compiled",
+        "controller step: compiled (native kernel, built by make setup) | python (the reference)",
+        choices=("compiled", "python"),
+    ),
+    _p(
+        "iteration",
+        "functional",
+        "solution of eq (29): functional (the paper's) | newton (implementation compiled only)",
+        choices=("functional", "newton"),
+    ),
     _p(
         "model_error.mass_scale",
         1.0,

@@ -1,5 +1,7 @@
 #include "controller.hpp"
 
+#include "blas_order.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -82,7 +84,7 @@ void Controller::iteration_terms(const VectorXd& v, double t_next, CRef theta, C
   evaluate_maps(q_, v, t_next);
   A_ = terms_.jac_dot * h;
   A_ += terms_.jac;
-  b_.noalias() = terms_.jac * theta_dot;
+  matvec_like_numpy(terms_.jac, theta_dot, b_);
   b_ += h * (z_rows_ - terms_.rate_dot);
 }
 
@@ -159,14 +161,14 @@ int Controller::step(double t_s, CRef theta, CRef theta_dot, CRef psi, CRef psi_
   // 1. kinematics at the measured state, eqs (5a, 5b)
   evaluate_maps(theta, theta_dot, t_s);
   y_k_ = terms_.value.tail(c);
-  y_dot_k_.noalias() = terms_.jac.bottomRows(c) * theta_dot;
+  matvec_like_numpy(terms_.jac.bottomRows(c), theta_dot, y_dot_k_);
   y_dot_k_ += terms_.rate.tail(c);
   robot_.mass_matrix(theta, M_);
   robot_.nonlinear_effects(theta, theta_dot, Q_);
   const Clock::time_point t1 = Clock::now();
 
   // 2. consistent rotor positions, eqs (24)-(26), with the previous commands z_k, Gamma_k
-  S_.noalias() = terms_.jac_dot * theta_dot;  // [E' theta' ; P' theta']
+  matvec_like_numpy(terms_.jac_dot, theta_dot, S_);  // [E' theta' ; P' theta']
   S_ += terms_.rate_dot;
   bias_g_ = S_.head(m);  // E' theta' + G'
   S_ = -S_;
@@ -174,7 +176,7 @@ int Controller::step(double t_s, CRef theta, CRef theta_dot, CRef psi, CRef psi_
   spring_damping_ = rs.D.cwiseProduct(theta_dot - psi_dot);
   lu_.compute(terms_.jac);
   tmp_ = lu_.solve(S_);
-  link_force_.noalias() = M_ * tmp_;
+  matvec_like_numpy(M_, tmp_, link_force_);
   link_force_ += Q_;
   link_force_ += spring_damping_;
   link_force_.noalias() += terms_.jac.topRows(m).transpose() * g_gen_.u();
@@ -186,8 +188,8 @@ int Controller::step(double t_s, CRef theta, CRef theta_dot, CRef psi, CRef psi_
   } else {
     if (src == ForceSource::kRotorEncoder)
       f_ = -(Q_ + spring_damping_ + rs.K.cwiseProduct(theta - psi));
-    else
-      f_ = -(Q_ + spring_damping_ + rs.K.cwiseProduct(theta - psi_k_));
+    else  // psi_k of eq (26): K (theta - psi_k) = -link_force, used as such (no cancellation of theta)
+      f_ = -(Q_ + spring_damping_ - link_force_);
     contact_.solve(M_, terms_.jac, f_, bias_g_, theta_dd_, lam_k_);
   }
   const Clock::time_point t2 = Clock::now();
@@ -237,7 +239,8 @@ int Controller::step(double t_s, CRef theta, CRef theta_dot, CRef psi, CRef psi_
   q_ = theta + h * v_;
   robot_.mass_matrix(q_, M1_);
   robot_.nonlinear_effects(q_, v_, Q1_);
-  tmp_.noalias() = M1_ * (v_ - theta_dot);
+  d_ = v_ - theta_dot;
+  matvec_like_numpy(M1_, d_, tmp_);
   tmp_ /= h;
   tmp_ += Q1_;
   tmp_.noalias() += E_iter_.transpose() * gamma_next_;

@@ -1,5 +1,7 @@
 #include "linear.hpp"
 
+#include "blas_order.hpp"
+
 namespace fjk {
 
 ConstrainedSolver::ConstrainedSolver(int n, int m)
@@ -16,9 +18,9 @@ void ConstrainedSolver::solve(const MatrixXd& M, const MatrixXd& jac, const Vect
   }
   if (m_ == 1) {  // the common case: scalar E M^-1 E^T
     w_ = llt_.solve(jac.row(0).transpose());  // M^-1 E^T
-    const double a = jac.row(0).dot(w_);
+    const double a = dot_like_numpy(jac.row(0), w_);
     if (!(a > 0.0)) throw LinAlgError("contact: E M^-1 E^T is singular (constraint Jacobian is zero)");
-    const double lam = (jac.row(0).dot(a_free_) + bias[0]) / a;
+    const double lam = (dot_like_numpy(jac.row(0), a_free_) + bias[0]) / a;
     lambda[0] = lam;
     theta_dd = a_free_ - w_ * lam;
     return;

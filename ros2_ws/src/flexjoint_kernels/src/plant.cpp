@@ -1,5 +1,7 @@
 #include "plant.hpp"
 
+#include "blas_order.hpp"
+
 namespace fjk {
 
 Plant::Plant(const Robot& robot, MapSet constraint, double h_s, int substeps)
@@ -34,7 +36,7 @@ void Plant::accelerations(const double* y, CRef torque, double t_s, VectorXd& th
   if (m_) {
     robot_.kinematics(theta_, theta_dot_, kin_);
     constraint_.evaluate(kin_, t_s, terms_);
-    bias_.noalias() = terms_.jac_dot * theta_dot_;  // E_dot theta_dot + G_dot
+    matvec_like_numpy(terms_.jac_dot, theta_dot_, bias_);  // E_dot theta_dot + G_dot
     bias_ += terms_.rate_dot;
   }
   contact_.solve(M_, terms_.jac, f_, bias_, theta_dd, lambda);
