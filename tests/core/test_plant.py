@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
+from flexjoint_core.compiled_plant import make_plant
 from flexjoint_core.contact import constrained_accelerations, contact_force
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.plant import FlexJointPlant, PlantState, static_equilibrium
@@ -86,8 +87,9 @@ def test_accelerations_satisfy_eq_30(robot):
 # -- integration ------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("implementation", ["python", "compiled"])
 @pytest.mark.parametrize("surface", ["plane", "sphere", "none"])
-def test_energy_is_conserved_without_torque_and_damping(robot, surface):
+def test_energy_is_conserved_without_torque_and_damping(robot, surface, implementation):
     # From the static equilibrium at theta_0 with T = 0: the springs are released and the robot moves
     # (rotors swing at ~100 rad/s, the arm sags), plus a small random velocity consistent with the constraint.
     x0 = robot.end_point(THETA0)
@@ -96,7 +98,7 @@ def test_energy_is_conserved_without_torque_and_damping(robot, surface):
         "sphere": SphereConstraint(x0 - np.array([0.3, 0.4, 0.0]) / 0.5 * 0.8, 0.8),  # through x0
         "none": None,
     }[surface]
-    plant = FlexJointPlant(robot, constraint, h_s=1e-3)
+    plant = make_plant(robot, constraint, h_s=1e-3, implementation=implementation)
     state = static_equilibrium(robot, THETA0)
     rng = np.random.default_rng(12)
     if constraint is None:
