@@ -367,7 +367,7 @@ def test_unsupported_map_kind_refused_with_one_clear_line():
     config = ControllerConfig(h_s=1e-3, gains=Gains.itae(50.0, 600.0, False, motion_dim=2, force_dim=1))
     with pytest.raises(ConfigError) as info:
         make_controller(robot, constraint, task, trajectory, config, implementation="compiled")
-    assert info.value.field == "constraint" and "CylinderConstraint" in str(info.value)
+    assert info.value.field == "implementation" and "constraint CylinderConstraint" in str(info.value)
     assert "\n" not in str(info.value)
     # the Python reference takes any ConstraintModel
     make_controller(robot, constraint, task, trajectory, config, implementation="python")

@@ -103,5 +103,5 @@ def test_unknown_implementation_and_unsupported_constraint_refused(robot):
     class TiltedPlane(PlaneConstraint):
         pass
 
-    with pytest.raises(ConfigError, match="constraint: got 'TiltedPlane'"):
+    with pytest.raises(ConfigError, match="implementation: got 'compiled'.*constraint TiltedPlane"):
         CompiledPlant(robot, TiltedPlane((1.0, 0.0, 0.0), 0.3), h_s=1e-3)

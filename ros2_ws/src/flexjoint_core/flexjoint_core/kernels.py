@@ -137,7 +137,11 @@ def add_map(maps: Any, obj: Any, n: int, field: str) -> None:
     add = MAP_KINDS.get(type(obj))
     if add is None:
         kinds = " | ".join(cls.__name__ for cls in MAP_KINDS)
-        raise ConfigError(field, type(obj).__name__, f"{kinds} for implementation compiled")
+        raise ConfigError(
+            "implementation",
+            "compiled",
+            f"python for the {field} {type(obj).__name__} (the compiled kernels implement {kinds})",
+        )
     add(maps, obj, n)
 
 
