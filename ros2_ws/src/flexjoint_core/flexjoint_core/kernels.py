@@ -22,8 +22,10 @@ import numpy as np
 import pinocchio  # noqa: F401 (loads the Pinocchio libraries the extension links)
 
 from .exceptions import ConfigError
+from .orientation import OrientationTask
 from .robot_model import RobotModel
 from .surfaces import (
+    CylinderConstraint,
     JointCoordinatesTask,
     PlaneConstraint,
     PlaneCoordinatesTask,
@@ -106,6 +108,14 @@ def _sphere(maps: Any, c: SphereConstraint, n: int) -> None:
     maps.add_sphere(np.asarray(c.center_m, dtype=float), c.radius_m)
 
 
+def _cylinder(maps: Any, c: CylinderConstraint, n: int) -> None:
+    maps.add_cylinder(np.asarray(c.center_m, dtype=float), np.asarray(c.axis, dtype=float), c.radius_m)
+
+
+def _orientation(maps: Any, t: OrientationTask, n: int) -> None:
+    maps.add_orientation(np.asarray(t.reference_rotation, dtype=float), [int(r) for r in t.rows])
+
+
 def _plane_coordinates(maps: Any, t: PlaneCoordinatesTask, n: int) -> None:
     maps.add_plane_coordinates(np.ascontiguousarray(t.basis_t, dtype=float))
 
@@ -124,6 +134,8 @@ def _stacked(maps: Any, t: StackedTask, n: int) -> None:
 MAP_KINDS: dict[type, Callable[[Any, Any, int], None]] = {
     PlaneConstraint: _plane,
     SphereConstraint: _sphere,
+    CylinderConstraint: _cylinder,
+    OrientationTask: _orientation,
     PlaneCoordinatesTask: _plane_coordinates,
     JointCoordinatesTask: _joint_coordinates,
     StackedTask: _stacked,

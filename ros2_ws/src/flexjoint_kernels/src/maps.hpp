@@ -46,6 +46,32 @@ class SphereConstraint : public PointMap {
   double radius_m_;
 };
 
+/// |(x - c) x a| = R (surfaces.CylinderConstraint): g = rho - R with q = (I - a a^T)(x - c), u = q / rho,
+/// E = u^T J, E' = u'^T J + u^T J', u' = (I - u u^T) q' / rho.
+class CylinderConstraint : public PointMap {
+ public:
+  CylinderConstraint(const Vector3d& center_m, const Vector3d& axis, double radius_m);
+  int rows() const override { return 1; }
+  void evaluate(const Kinematics& kin, double t_s, int row, MapTerms& out) const override;
+
+ private:
+  Vector3d center_m_, axis_;
+  double radius_m_;
+};
+
+/// y = S s(R_ref^T R), s(E) = 1/2 vee(E - E^T) (orientation.OrientationTask): P = S L(E) R_ref^T J_w,
+/// P' = S [L(E') R_ref^T J_w + L(E) R_ref^T J_w'], L(E) = 1/2 (tr(E) I - E), E' = [w_r]x E.
+class OrientationTask : public PointMap {
+ public:
+  OrientationTask(const Matrix3d& reference_rotation, const std::vector<int>& rows);
+  int rows() const override { return static_cast<int>(rows_.size()); }
+  void evaluate(const Kinematics& kin, double t_s, int row, MapTerms& out) const override;
+
+ private:
+  Matrix3d R_ref_t_;
+  std::vector<int> rows_;
+};
+
 /// y = basis^T x (surfaces.PlaneCoordinatesTask): P = basis^T J, P' = basis^T J'.
 class PlaneCoordinatesTask : public PointMap {
  public:

@@ -97,6 +97,12 @@ NB_MODULE(flexjoint_kernels, mod) {
       .def("add_sphere", [](MapSet& s, const Vector3d& center_m, double radius_m) {
         s.add(std::make_shared<SphereConstraint>(center_m, radius_m));
       })
+      .def("add_cylinder", [](MapSet& s, const Vector3d& center_m, const Vector3d& axis, double radius_m) {
+        s.add(std::make_shared<CylinderConstraint>(center_m, axis, radius_m));
+      })
+      .def("add_orientation", [](MapSet& s, const Matrix3d& reference_rotation, const std::vector<int>& rows) {
+        s.add(std::make_shared<OrientationTask>(reference_rotation, rows));
+      })
       .def("add_plane_coordinates", [](MapSet& s, const RowMatrixX3d& basis_t) {
         s.add(std::make_shared<PlaneCoordinatesTask>(basis_t));
       })

@@ -87,6 +87,9 @@ void Robot::kinematics(CRef theta, CRef theta_dot, Kinematics& kin) {
   pin::getFrameJacobianTimeVariation(p.model, p.data, p.frame_id, pin::LOCAL_WORLD_ALIGNED, p.J6_dot);
   kin.J = p.J6.topRows<3>();
   kin.J_dot = p.J6_dot.topRows<3>();
+  kin.J_w = p.J6.bottomRows<3>();
+  kin.J_w_dot = p.J6_dot.bottomRows<3>();
+  kin.R = p.data.oMf[p.frame_id].rotation();
   kin.x = p.data.oMf[p.frame_id].translation();
   kin.x_dot.noalias() = kin.J * theta_dot;
   kin.theta = theta;

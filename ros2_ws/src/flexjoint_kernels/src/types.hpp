@@ -25,7 +25,8 @@ struct LinAlgError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// End point kinematics and the joint state at one instant: what the maps read.
+/// End-effector frame state and the joint state at one instant: what the maps read
+/// (robot_model.PointKinematics).
 struct Kinematics {
   Vector3d x = Vector3d::Zero();      // end point [m], world frame
   Vector3d x_dot = Vector3d::Zero();  // J theta_dot [m/s]
@@ -33,9 +34,13 @@ struct Kinematics {
   Matrix3Xd J_dot;                    // its time variation along theta_dot
   VectorXd theta;                     // joint state the kinematics were computed at [rad]
   VectorXd theta_dot;                 // [rad/s]
+  Matrix3d R = Matrix3d::Identity();  // rotation of the end-effector frame in the world
+  Matrix3Xd J_w;                      // angular Jacobian (world axes)
+  Matrix3Xd J_w_dot;                  // its time variation
 
-  explicit Kinematics(int n = 0) : J(Matrix3Xd::Zero(3, n)), J_dot(Matrix3Xd::Zero(3, n)),
-                                   theta(VectorXd::Zero(n)), theta_dot(VectorXd::Zero(n)) {}
+  explicit Kinematics(int n = 0)
+      : J(Matrix3Xd::Zero(3, n)), J_dot(Matrix3Xd::Zero(3, n)), theta(VectorXd::Zero(n)),
+        theta_dot(VectorXd::Zero(n)), J_w(Matrix3Xd::Zero(3, n)), J_w_dot(Matrix3Xd::Zero(3, n)) {}
 };
 
 /// Stacked terms of maps c(theta, t) (surfaces.MapTerms): c_dot = jac theta_dot + rate,
