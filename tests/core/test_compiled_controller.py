@@ -8,8 +8,9 @@ are compared too, with a looser bound: there rounding differences (~1e-15 rad) a
 by the loop gains (C4 = alpha^4 = 6.25e6), which is the controller's sensitivity, not a difference of the
 implementations.
 
-Runs are shortened to 0.7 s (scenarios: every segment boundary, 0.05, 0.55 and 0.6 s, is inside) and 0.25 s
-(chains: the start and the boundary at 0.05 s), which keeps this file under a minute on a shared machine.
+Runs are shortened to 0.1 s past the last segment boundary of the scenario's trajectory (0.7 s for the 3R
+scenarios, 1.3 s for panda_table and ur5_table) and to 0.25 s for the chains (the start and the boundary at
+0.05 s), which keeps this file under a minute on a shared machine.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ import sys
 import numpy as np
 import pytest
 
-from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.assembly import build_controller, build_plant, build_trajectory, motion_start
+from flexjoint_core.bumpless import restart_point
 from flexjoint_core.chain_robot import ChainSpec, chain_flexibility_yaml, chain_setup, chain_urdf
 from flexjoint_core.compiled import CompiledController, make_controller
 from flexjoint_core.compiled_plant import CompiledPlant
@@ -28,10 +30,12 @@ from flexjoint_core.controller import ControllerConfig, ForceSource, ImplicitInv
 from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.gains import Gains
 from flexjoint_core.kernels import native_maps, native_robot
+from flexjoint_core.orientation import OrientationTask, rotation_from_rpy_deg
 from flexjoint_core.plant import static_equilibrium
 from flexjoint_core.robot_model import load_robot, paper_3r
 from flexjoint_core.simulation import load_params, scenario_names, simulate
 from flexjoint_core.surfaces import (
+    CylinderConstraint,
     JointCoordinatesTask,
     PlaneConstraint,
     PlaneCoordinatesTask,
@@ -81,12 +85,25 @@ def lockstep(reference, compiled, plant, state, steps: int, h: float) -> dict:
 
 
 def scenario_pair(scenario: str, **controller):
+    """Python and compiled controllers, the (compiled) plant and its start, built as simulate builds them."""
     params = load_params(scenario, {"flexjoint_controller": controller})
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
-    reference = build_controller({**cp, "implementation": "python"}, build_trajectory(tp))
-    compiled = build_controller(cp, build_trajectory(tp))
     setup = build_plant(pp)
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)
+
+    def trajectory():
+        return build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
+
+    reference = build_controller({**cp, "implementation": "python"}, trajectory())
+    compiled = build_controller(cp, trajectory())
     return reference, compiled, setup.plant, setup.state0, pp["h_s"]
+
+
+def run_steps(controller, h: float) -> int:
+    """Samples up to 0.1 s past the trajectory's last boundary."""
+    t = controller.trajectory
+    last = max(b for p in (*t.motion, *t.force) for b in p.boundaries if math.isfinite(b))
+    return int(round((last + 0.1) / h)) + 1
 
 
 def assert_equal_run(worst: dict) -> None:
@@ -156,6 +173,8 @@ def test_native_maps_equal_the_python_maps(tmp_path):
     maps = [
         PlaneConstraint((0.0, 0.6, 0.8), 0.3, offset_rate_m_s=0.2),
         SphereConstraint(x + np.array([0.1, -0.2, 0.3]), 0.5),
+        CylinderConstraint(x + np.array([0.2, 0.1, -0.3]), (0.0, 0.6, 0.8), 0.4),
+        OrientationTask(rotation_from_rpy_deg([10.0, -20.0, 30.0]), ("z", "x")),
         PlaneCoordinatesTask([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
         JointCoordinatesTask([3, 1], robot.n),
         StackedTask([PlaneCoordinatesTask([[1.0], [0.0], [0.0]]), JointCoordinatesTask([4, 0, 2], robot.n)]),
@@ -183,7 +202,7 @@ def test_compiled_torques_equal_python_at_every_sample(scenario):
         reference, ImplicitInverseDynamicsController
     )
     assert isinstance(plant, CompiledPlant)
-    assert_equal_run(lockstep(reference, compiled, plant, state, 701, h))
+    assert_equal_run(lockstep(reference, compiled, plant, state, run_steps(reference, h), h))
 
 
 @pytest.mark.parametrize(
@@ -220,6 +239,29 @@ def test_compiled_torques_equal_python_on_chains(n, tmp_path):
     reference = make_controller(*args, implementation="python")
     compiled = make_controller(*args, implementation="compiled")
     assert_equal_run(lockstep(reference, compiled, plant, state, 251, 1e-3))
+
+
+def test_bumpless_restart_equal():
+    """Both controllers restarted mid-run from the same restart point (with the rates of y'' and lambda)
+    stay equal."""
+    reference, compiled, plant, state, h = scenario_pair("model_error")
+    lam = plant.contact_force(state)
+    for c in (reference, compiled):
+        c.reset(0.0, state.theta, state.theta_dot, lam)
+    torque, worst = None, 0.0
+    for k in range(400):
+        lam = plant.contact_force(state)
+        args = (k, k * h, state.theta, state.theta_dot, state.psi, state.psi_dot, lam)
+        if k == 200:  # restart in the middle of the motion, from the torque the plant holds
+            p = restart_point(reference, k * h, *args[2:6], lam, torque)
+            assert p.y_dddot is not None and p.lambda_dot is not None
+            for c in (reference, compiled):
+                c.reset(k * h, state.theta, state.theta_dot, p.lambda_n, p.y_ddot, p.y_dddot, p.lambda_dot)
+        a, b = reference.step(*args), compiled.step(*args)
+        worst = max(worst, float(np.abs(a.torque - b.torque).max()))
+        torque = a.torque
+        state = plant.step(state, torque)
+    assert worst <= TORQUE_TOLERANCE_NM
 
 
 def test_independent_closed_loops_agree_to_the_loop_amplified_rounding():
@@ -353,21 +395,21 @@ def test_motion_coordinates_and_singular_start_equal():
 # -- choosing the implementation -------------------------------------------------------------------------- --
 
 
-class CylinderConstraint(PlaneConstraint):
+class ConeConstraint(PlaneConstraint):
     """A map kind the kernels do not implement (a subclass is not the implemented exact type)."""
 
 
 def test_unsupported_map_kind_refused_with_one_clear_line():
     robot = paper_3r()
     x0 = robot.end_point(THETA0)
-    constraint = CylinderConstraint((1.0, 0.0, 0.0), float(x0[0]))
+    constraint = ConeConstraint((1.0, 0.0, 0.0), float(x0[0]))
     task = PlaneCoordinatesTask([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     params = load_params("ideal")
     trajectory = build_trajectory(params["flexjoint_trajectory"])
     config = ControllerConfig(h_s=1e-3, gains=Gains.itae(50.0, 600.0, False, motion_dim=2, force_dim=1))
     with pytest.raises(ConfigError) as info:
         make_controller(robot, constraint, task, trajectory, config, implementation="compiled")
-    assert info.value.field == "implementation" and "constraint CylinderConstraint" in str(info.value)
+    assert info.value.field == "implementation" and "constraint ConeConstraint" in str(info.value)
     assert "\n" not in str(info.value)
     # the Python reference takes any ConstraintModel
     make_controller(robot, constraint, task, trajectory, config, implementation="python")

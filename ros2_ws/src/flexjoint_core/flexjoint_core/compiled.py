@@ -131,17 +131,25 @@ class CompiledController:
         theta_dot: np.ndarray,
         lambda_measured: np.ndarray,
         y_ddot: np.ndarray | None = None,
+        y_dddot: np.ndarray | None = None,
+        lambda_dot: np.ndarray | None = None,
     ) -> None:
-        """As ImplicitInverseDynamicsController.reset: a bumpless start; refuses a singular [E; P]."""
+        """As ImplicitInverseDynamicsController.reset: a bumpless (re)start from the measured state, z from
+        y'' with rate y''' and Gamma from lambda with rate lambda' (None: 0); refuses a singular [E; P]."""
         R = self._native.evaluate_maps(theta, theta_dot, t_s)[1]
         cond = np.linalg.cond(R)
         if not np.isfinite(cond) or cond > 1e10:
             raise ConfigError(
                 "initial_pose", np.round(theta, 6).tolist(), f"[E; P] nonsingular (cond {cond:.3g})"
             )
-        z0 = np.zeros(self.n - self.m) if y_ddot is None else np.asarray(y_ddot, dtype=float)
-        gamma0 = np.broadcast_to(np.asarray(lambda_measured, dtype=float), (self.m,)).copy()
-        self._native.reset(float(t_s), np.broadcast_to(z0, (self.n - self.m,)).copy(), gamma0)
+        c, m = self.n - self.m, self.m
+        self._native.reset(
+            float(t_s),
+            _vector(np.zeros(c) if y_ddot is None else y_ddot, c),
+            _vector(y_dddot, c),
+            _vector(lambda_measured, m),
+            _vector(lambda_dot, m),
+        )
         self._reset_done = True
 
     def step(
@@ -200,6 +208,13 @@ class CompiledController:
                 tolerance=cfg.tolerance,
             )
         raise RuntimeError(f"compiled controller: unknown status {status} at step {k}")
+
+
+def _vector(value: np.ndarray | None, size: int) -> np.ndarray:
+    """value broadcast to (size,) as a float array; None: an empty array (the kernel's "not given")."""
+    if value is None:
+        return np.zeros(0)
+    return np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
 
 
 def make_controller(

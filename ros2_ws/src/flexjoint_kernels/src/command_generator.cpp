@@ -23,10 +23,10 @@ CommandGenerator::CommandGenerator(const MatrixXd& gains, std::vector<Profile> p
   u_ = VectorXd::Zero(c_);
 }
 
-void CommandGenerator::reset(double t_s, const VectorXd& u0) {
+void CommandGenerator::reset(double t_s, const VectorXd& u0, const VectorXd& u0_rate) {
   for (int i = 0; i < c_; ++i) {
     u_[i] = u0[u0.size() == 1 ? 0 : i];
-    u_rate_[i] = 0.0;
+    u_rate_[i] = u0_rate.size() == 0 ? 0.0 : u0_rate[u0_rate.size() == 1 ? 0 : i];
     I_[i] = {0.0, 0.0, 0.0};
     A_[i] = 0.0;
     B_[i] = 0.0;

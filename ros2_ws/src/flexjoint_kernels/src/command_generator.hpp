@@ -18,8 +18,8 @@ class CommandGenerator {
   CommandGenerator(const MatrixXd& gains, std::vector<Profile> profiles, int feedforward_order, double h_s);
 
   int channels() const { return c_; }
-  /// (Re)start every channel at t_s from the command u0, with zero rate.
-  void reset(double t_s, const VectorXd& u0);
+  /// (Re)start every channel at t_s from the command u0 and its rate u0_rate (empty: zero).
+  void reset(double t_s, const VectorXd& u0, const VectorXd& u0_rate);
   /// Advance to sample k and write u_{k+1} into u(). desired: (>= 4, c) derivatives at t_k, column-major.
   void step(double t_k, const MatrixXd& desired, const VectorXd& e, const VectorXd& e_dot);
   /// u_k: the command answering the previous sample.

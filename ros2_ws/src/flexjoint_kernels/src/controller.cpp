@@ -70,11 +70,13 @@ const MapTerms& Controller::evaluate_maps(CRef theta, CRef theta_dot, double t_s
   return terms_;
 }
 
-void Controller::reset(double t_s, const VectorXd& z0, const VectorXd& gamma0) {
-  z_gen_.reset(t_s, z0);
-  g_gen_.reset(t_s, gamma0);
+void Controller::reset(double t_s, const VectorXd& z0, const VectorXd& z0_rate, const VectorXd& gamma0,
+                       const VectorXd& gamma0_rate) {
+  z_gen_.reset(t_s, z0, z0_rate);
+  g_gen_.reset(t_s, gamma0, gamma0_rate);
   has_increment_ = false;
-  has_lam_prev_ = false;
+  has_lam_prev_ = gamma0_rate.size() != 0;
+  if (has_lam_prev_) lam_prev_ = gamma0 - cfg_.h_s * gamma0_rate;
 }
 
 // A = R + h R', b = R theta'_k + h ([0; z_{k+1}] - [G'; H']) with the maps at (theta + h v, v, t_{k+1})

@@ -46,8 +46,11 @@ class Controller {
   int n() const { return n_; }
   int m() const { return m_; }
   const StepLayout& layout() const { return layout_; }
-  /// reset(): the generators restart from z0 (the measured y'') and Gamma0 (the measured force).
-  void reset(double t_s, const VectorXd& z0, const VectorXd& gamma0);
+  /// reset(): the generators restart from z0 (the measured y'') with rate z0_rate (y''', empty: 0) and from
+  /// gamma0 (the measured force) with rate gamma0_rate (lambda', empty: 0; given, it sets the force rate of
+  /// the first step as if lambda had moved at it over the previous sample).
+  void reset(double t_s, const VectorXd& z0, const VectorXd& z0_rate, const VectorXd& gamma0,
+             const VectorXd& gamma0_rate);
   /// One step at sample k (time t_s); lambda_measured is read only by the measured source (has_lambda).
   int step(double t_s, CRef theta, CRef theta_dot, CRef psi, CRef psi_dot, CRef lambda_measured, bool has_lambda,
            Eigen::Ref<VectorXd> out);

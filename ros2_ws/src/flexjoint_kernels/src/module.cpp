@@ -140,7 +140,7 @@ NB_MODULE(flexjoint_kernels, mod) {
            "robot"_a, "maps"_a, "m"_a, "motion_gains"_a, "motion"_a, "motion_names"_a, "force_gains"_a, "force"_a,
            "force_names"_a, "h_s"_a, "force_source"_a, "tolerance"_a, "max_iterations"_a, "torque_limit_nm"_a,
            "warm_start"_a, "newton"_a)
-      .def("reset", &Controller::reset, "t_s"_a, "z0"_a, "gamma0"_a)
+      .def("reset", &Controller::reset, "t_s"_a, "z0"_a, "z0_rate"_a, "gamma0"_a, "gamma0_rate"_a)
       .def("step", &Controller::step, "t_s"_a, "theta"_a, "theta_dot"_a, "psi"_a, "psi_dot"_a, "lambda_measured"_a,
            "has_lambda"_a, "out"_a)
       .def("evaluate_maps", [](Controller& c, CRef theta, CRef theta_dot, double t_s) {
