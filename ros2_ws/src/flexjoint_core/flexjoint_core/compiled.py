@@ -48,6 +48,7 @@ _ARRAYS = (
     ("theta_dot_next", "n"),
     ("psi_dot_next", "n"),
 )
+_SCALARS = ("iterations", "residual", "saturated", "compute_time_s", "parts")  # contiguous in the layout
 # step status codes of the kernel (controller.hpp StepStatus)
 _NON_FINITE_STATE, _NON_FINITE_ROTOR, _MISSING_FORCE, _NOT_CONVERGED = 1, 2, 3, 4
 
@@ -101,14 +102,11 @@ class CompiledController:
         )
         layout = self._native.layout()
         sizes = {"n": n, "m": m, "c": n - m}
-        self._slices = tuple((name, slice(layout[name], layout[name] + sizes[d])) for name, d in _ARRAYS)
-        self._scalars = (
-            layout["iterations"],
-            layout["residual"],
-            layout["saturated"],
-            layout["compute_time_s"],
-        )
-        self._parts = slice(layout["parts"], layout["parts"] + len(_PARTS))
+        self._slices = tuple(slice(layout[name], layout[name] + sizes[d]) for name, d in _ARRAYS)
+        if not all(layout[k] == layout["iterations"] + i for i, k in enumerate(_SCALARS)):
+            raise RuntimeError("flexjoint_kernels: unexpected step layout (rebuild with make setup)")
+        self._scalar_block = slice(layout["iterations"], layout["parts"] + len(_PARTS))
+        self._residual_index = layout["residual"]
         self._out = np.zeros(layout["size"])  # caller-owned output buffer: the kernel writes, never allocates
         self._no_force = np.zeros(0)
         self._reset_done = False
@@ -179,16 +177,15 @@ class CompiledController:
             raise np.linalg.LinAlgError(str(exc)) from None
         if status:
             self._raise(status, k)
-        o = out.copy()
-        i_it, i_res, i_sat, i_time = self._scalars
-        arrays = {name: o[s] for name, s in self._slices}
+        o = out.copy()  # the result's arrays are views of this copy: the kernel's buffer is reused
+        scalars = o[self._scalar_block].tolist()  # iterations, residual, saturated, time, 5 parts
         return StepResult(
-            **arrays,
-            iterations=int(o[i_it]),
-            residual=float(o[i_res]),
-            saturated=bool(o[i_sat]),
-            compute_time_s=float(o[i_time]),
-            timings_s=dict(zip(_PARTS, o[self._parts].tolist(), strict=True)),
+            *[o[s] for s in self._slices],  # StepResult's array fields, in their order
+            int(scalars[0]),
+            scalars[1],
+            scalars[2] != 0.0,
+            scalars[3],
+            dict(zip(_PARTS, scalars[4:], strict=True)),
         )
 
     def _raise(self, status: int, k: int) -> None:
@@ -200,11 +197,10 @@ class CompiledController:
             raise ValueError(f"measured force source needs a finite contact force at step {k}")
         if status == _NOT_CONVERGED:
             cfg = self.config
-            _, i_res, _, _ = self._scalars
             raise ConvergenceError(
                 step=k,
                 iterations=cfg.max_iterations,
-                residual=float(self._out[i_res]),
+                residual=float(self._out[self._residual_index]),
                 tolerance=cfg.tolerance,
             )
         raise RuntimeError(f"compiled controller: unknown status {status} at step {k}")
