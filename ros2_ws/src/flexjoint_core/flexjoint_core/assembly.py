@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .compiled import CompiledController, make_controller
+from .compiled_plant import make_plant
 from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
 from .exceptions import ConfigError
 from .gains import Gains
@@ -197,7 +199,13 @@ def build_plant(params: dict[str, Any], robot: RobotModel | None = None) -> Plan
     robot = build_robot(params) if robot is None else robot
     theta0 = initial_pose(params, robot)
     constraint, task = build_surface(params, robot, theta0)
-    plant = FlexJointPlant(robot, constraint, h_s=params["h_s"], substeps=params["substeps"])
+    plant = make_plant(
+        robot,
+        constraint,
+        h_s=params["h_s"],
+        substeps=params["substeps"],
+        implementation=params["implementation"],
+    )
     return PlantSetup(robot, plant, initial_state(robot, constraint, task, theta0), constraint, task)
 
 
@@ -257,14 +265,15 @@ def build_controller_parts(params: dict[str, Any], model: RobotModel | None = No
         max_iterations=params["max_iterations"],
         torque_limit_nm=None if all(math.isinf(v) for v in limit) else tuple(limit),
         warm_start=params["warm_start"],
+        iteration=params["iteration"],
     )
     return ControllerParts(model, constraint, task, config, theta0)
 
 
 def build_controller(
     params: dict[str, Any], trajectory: HybridTrajectory, parts: ControllerParts | None = None
-) -> ImplicitInverseDynamicsController:
+) -> ImplicitInverseDynamicsController | CompiledController:
     """The controller of `params` tracking `trajectory`; `parts`: built already (build_controller_parts)."""
     parts = build_controller_parts(params) if parts is None else parts
     p = parts
-    return ImplicitInverseDynamicsController(p.model, p.constraint, p.task, trajectory, p.config)
+    return make_controller(p.model, p.constraint, p.task, trajectory, p.config, params["implementation"])
