@@ -2,9 +2,10 @@
 SHELL := /bin/bash
 ROOT := $(abspath .)
 PYTEST_ARGS ?=
+LIVE_ARGS ?=
 ENV := source $(ROOT)/scripts/env.sh
 
-.PHONY: setup test demo report bench lint clean
+.PHONY: setup test demo live report bench lint clean
 
 setup:
 	@bash scripts/setup.sh
@@ -17,6 +18,10 @@ lint: setup
 
 demo: setup
 	@bash scripts/run_demo.sh
+
+# the ideal scenario at real-time pace with the Foxglove live view; LIVE_ARGS="--pace 0.1 --port 8766"
+live: setup
+	@$(ENV) && cd $(ROOT) && python -m flexjoint_live.run_live $(LIVE_ARGS)
 
 bench: setup
 	@$(ENV) && python -m flexjoint_tools.bench

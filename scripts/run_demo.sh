@@ -19,6 +19,8 @@
 #   FLEXJOINT_DRAIN_S         after the plant exits, time for the recorder to write what it has queued
 #                             (default 1.0 s) before everything is stopped
 #   FLEXJOINT_GRACE_S         SIGINT -> SIGTERM -> SIGKILL escalation period (default 5 s)
+#   FLEXJOINT_PACE            the plant's lockstep_pace (default 0: as fast as the loop runs; 1: real time, 0.1:
+#                             ten times slower, for a live view: `make live`)
 #   FLEXJOINT_REPORT          0: skip `python -m flexjoint_tools.report` at the end (run if the module exists)
 # Each node is started as `ros2 run <pkg> <exe> --ros-args --params-file config/<scenario>.yaml ...` when
 # the ros2 CLI exists, else as the installed executable ros2_ws/install/<pkg>/lib/<pkg>/<exe> with the same
@@ -44,6 +46,7 @@ ready_timeout_s=30
 as_double() { case $1 in *[.eE]* | *inf* | *nan*) echo "$1" ;; *) echo "$1.0" ;; esac; }
 [ -n "$duration" ] && duration=$(as_double "$duration")
 start_delay=$(as_double "$start_delay")
+pace=$(as_double "${FLEXJOINT_PACE:-0.0}")
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/scripts/fastdds_localhost_discovery.xml}"
 
@@ -217,7 +220,7 @@ for scenario in "${scenarios[@]}"; do
     controller trajectory recorder
   start_node plant flexjoint_plant plant_node "$out/logs/plant.log" "${ros_args[@]}" "${duration_args[@]}" \
     -p flexjoint_plant:mode:=lockstep -p flexjoint_plant:wait_for_subscribers:=1 \
-    -p "flexjoint_plant:start_delay_s:=$start_delay"
+    -p "flexjoint_plant:start_delay_s:=$start_delay" -p "flexjoint_plant:lockstep_pace:=$pace"
   # stream the plant's progress until it exits; in the background, so that `wait` (unlike a foreground
   # pipeline) returns at once on Ctrl-C and the trap runs
   tail -n +2 -f --pid="${pids[plant]}" "$out/logs/plant.log" \

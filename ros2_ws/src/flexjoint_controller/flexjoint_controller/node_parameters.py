@@ -54,6 +54,14 @@ PLANT_NODE = (
         hi=1.0,
     ),
     ParamSpec("fault.seed", 0, "test/demo aid: seed of the fault injection's generator", lo=0, hi=2**31 - 1),
+    ParamSpec(
+        "lockstep_pace",
+        0.0,
+        "lockstep: simulated seconds per second of wall time, e.g. 1 real time, 0.1 ten times slower (sample k "
+        "is published no earlier than k h / pace after sample 0, for a live view); 0: as fast as the loop runs",
+        lo=0.0,
+        hi=1000.0,
+    ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
 

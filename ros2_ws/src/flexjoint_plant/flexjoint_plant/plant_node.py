@@ -13,7 +13,8 @@ and holds the torque of /flexjoint/torque (flexjoint_msgs/TorqueCommand) over [t
 them: RELIABLE, KEEP_LAST 100 (flexjoint_controller.topics).
 
 mode=lockstep: after sample k it waits for the TorqueCommand with step == k (others are ignored and counted),
-then advances; after timeout_s without it, it holds the last torque, counts a miss and advances. After the
+then advances (with lockstep_pace > 0 not before k h / pace of wall time: a paced run for a live view);
+after timeout_s without it, it holds the last torque, counts a miss and advances. After the
 last sample it waits for its answer too, so every sample has a torque. Sample 0 is published after
 start_delay_s, once `wait_for_subscribers` torque publishers and state subscribers are matched, and once
 every subscriber and torque publisher the ROS graph already shows is matched (for at most
@@ -113,6 +114,7 @@ class PlantNode(Node):
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
         self._watchdog_s = p["watchdog_timeout_s"]
+        self._pace = p["lockstep_pace"]
         self._drop_p = p["fault.drop_state_probability"]
         self._drop_rng = np.random.default_rng(p["fault.seed"]) if self._drop_p > 0.0 else None
         # the static torque of the initial equilibrium: K (psi_0 - theta_0)
@@ -259,7 +261,15 @@ class PlantNode(Node):
             return
         self._state, self._lam = state, lam
         self.k += 1
+        self._wait_for_pace()
         self._publish_sample()
+
+    def _wait_for_pace(self) -> None:
+        """lockstep_pace > 0 (lockstep): hold sample k until k h / pace of wall time after sample 0."""
+        if self._pace > 0.0 and self._lockstep:
+            delay_s = self._wall0 + self.k * self._h / self._pace - time.perf_counter()
+            if delay_s > 0.0:
+                time.sleep(delay_s)  # at most h / pace: the executor's other callbacks wait that long
 
     def _on_torque(self, msg: TorqueCommand) -> None:
         if conversions.is_holding_command(msg):

@@ -1,0 +1,213 @@
+"""Node `flexjoint_live`: a Foxglove WebSocket server (foxglove.websocket.v1) showing a running demo.
+
+    live_node --ros-args --params-file config/ideal.yaml -p port:=8765
+
+Serves on ws://<host>:<port> (default 127.0.0.1:8765; open it in Foxglove as a "Foxglove WebSocket"
+connection, with the layout foxglove/flexjoint.json). Channels:
+
+- every topic of the demo (flexjoint_live.project.FORWARDED_TOPICS) as it is published: subscribed raw
+  (rclpy ``raw=True``), the CDR bytes forwarded as they arrive (message encoding ``cdr``, schema encoding
+  ``ros2msg`` with the full definition text a rosbag2 MCAP bag holds), so no message is decoded to forward
+  it and Foxglove reads them as it reads the bags;
+- ``/flexjoint/scene`` (foxglove.SceneUpdate): the robot, the surface, the contact force and the desired path
+  (flexjoint_live.scene) of the latest state, at most `scene_rate_hz` times per second of wall time; only
+  that latest state and the trajectory (once) are decoded, on a timer, not in the message callbacks.
+
+It reads the scenario's `/**` parameters (robot, initial pose, constraint) to build the robot model and the
+plane as the plant does. It is not on the control loop: nothing waits for it (its subscriptions are
+RELIABLE KEEP_LAST like the loop's, so a slow live node loses old samples, never delays the plant).
+
+A port or host that cannot be served (out of range, in use, unknown host) is a configuration error: one
+line on stderr naming the parameter, exit status 2, and the demo goes on without a live view.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import foxglove
+import rclpy
+from foxglove.channels import SceneUpdateChannel
+from foxglove.websocket import ChannelView, Client, WebSocketServer
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from flexjoint_core import assembly, parameters
+from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.parameters import ParamSpec
+from flexjoint_live import project
+from flexjoint_live.scene import SceneBuilder, SceneStyle
+
+__all__ = ["NODE_NAME", "SCENE_TOPIC", "LIVE_NODE", "LiveNode", "ros2msg_schema", "start_live_server", "main"]
+
+NODE_NAME = "flexjoint_live"
+SCENE_TOPIC = "/flexjoint/scene"
+SUBSCRIPTION_DEPTH = 1000  # samples a busy live node may lag before the oldest are dropped (1 s at 1 kHz)
+
+LIVE_NODE = (
+    ParamSpec("host", "127.0.0.1", "address the WebSocket server binds to"),
+    ParamSpec("port", 8765, "TCP port of the WebSocket server; 0: any free port", lo=0, hi=65535),
+    ParamSpec(
+        "scene_rate_hz", 30.0, "3D scene updates per second of wall time (of the latest state) [Hz]",
+        lo=0.0, lo_open=True, hi=1000.0,
+    ),
+    ParamSpec(
+        "force_arrow_m_per_n", 0.004, "length of the contact force arrow per newton [m/N]",
+        lo=0.0, lo_open=True, hi=1.0,
+    ),
+    ParamSpec(
+        "message_backlog", 8192, "messages buffered per WebSocket client before the oldest are dropped",
+        lo=16, hi=1_000_000,
+    ),
+)
+"""Parameters of the live node beyond flexjoint_core.parameters.COMMON (robot, pose, constraint, h_s)."""
+
+
+def ros2msg_schema(msg_type: type) -> foxglove.Schema:
+    """The ``ros2msg`` schema of an rclpy message class: the full definition text, as in the bags."""
+    name = project.type_name(msg_type)
+    return foxglove.Schema(name=name, encoding="ros2msg",
+                           data=project.full_message_definition(name).encode("utf-8"))
+
+
+class _SubscriptionLog:
+    """ServerListener: logs each subscription (a script may wait for a viewer before starting the run)."""
+
+    def __init__(self, node: Node) -> None:
+        self._logger = node.get_logger()
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self._logger.info(f"client {client.id} subscribed: {channel.topic}")
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        self._logger.info(f"client {client.id} unsubscribed: {channel.topic}")
+
+
+def start_live_server(host: str, port: int, *, backlog: int, listener: Any = None) -> WebSocketServer:
+    """Start the Foxglove WebSocket server, or raise ConfigError naming `port` (in use) or `host`."""
+    try:
+        return foxglove.start_server(name=NODE_NAME, host=host, port=port, server_listener=listener,
+                                     message_backlog_size=backlog)
+    except (RuntimeError, OverflowError) as exc:
+        reason = str(exc).removeprefix("FoxgloveError: ")
+        if "lookup address" in reason:
+            raise ConfigError("host", host, f"an address of this machine ({reason})") from None
+        raise ConfigError("port", port, f"a free TCP port on {host} (0: any free port) ({reason})") from None
+
+
+class LiveNode(Node):
+    """Forwards the demo's topics to a Foxglove WebSocket server and draws the 3D scene.
+
+    Raises ConfigError (and leaves no node and no server behind) when a parameter is refused.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.server: WebSocketServer | None = None
+        try:
+            self._configure()
+        except BaseException:
+            self.close()
+            self.destroy_node()
+            raise
+
+    def _configure(self) -> None:
+        p = project.declare_and_validate(self, parameters.COMMON + LIVE_NODE)
+        robot = assembly.build_robot(p)
+        constraint, task = assembly.build_surface(p, robot, assembly.initial_pose(p, robot))
+        self._scene = SceneBuilder(robot, constraint, task, SceneStyle(force_arrow_m_per_n=p["force_arrow_m_per_n"]))
+        self._latest_state: bytes | None = None  # the newest /flexjoint/state not yet drawn
+        self.scenes = 0
+
+        self.server = start_live_server(p["host"], p["port"], backlog=p["message_backlog"],
+                                        listener=_SubscriptionLog(self))
+        self._scene_channel = SceneUpdateChannel(SCENE_TOPIC)
+        self._subscriptions = []
+        for topic, msg_type in project.FORWARDED_TOPICS:
+            channel = foxglove.Channel(topic, schema=ros2msg_schema(msg_type), message_encoding="cdr")
+            self._subscriptions.append(
+                self.create_subscription(msg_type, topic, self._forwarder(topic, channel), self._qos(topic),
+                                         raw=True)
+            )
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._scene_timer = self.create_timer(1.0 / p["scene_rate_hz"], self._draw_scene, clock=steady)
+        self.url = f"ws://{p['host']}:{self.server.port}"
+        self.get_logger().info(
+            f"serving {self.url} ({len(project.FORWARDED_TOPICS)} topics and {SCENE_TOPIC}); open it in "
+            f"Foxglove: {self.server.app_url()}"
+        )
+
+    @staticmethod
+    def _qos(topic: str) -> QoSProfile:
+        latched = topic == project.topics.TRAJECTORY
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1 if latched else SUBSCRIPTION_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+
+    def _forwarder(self, topic: str, channel: foxglove.Channel):
+        log = channel.log
+        if topic == project.topics.STATE:
+            def forward_state(data: bytes) -> None:
+                log(data)
+                self._latest_state = data
+            return forward_state
+        if topic == project.topics.TRAJECTORY:
+            def forward_trajectory(data: bytes) -> None:
+                log(data)
+                self._set_trajectory(data)
+            return forward_trajectory
+        return log  # the CDR bytes as received
+
+    def _set_trajectory(self, data: bytes) -> None:
+        try:
+            self._scene.set_trajectory(project.trajectory_from_msg(
+                deserialize_message(data, project.HybridTrajectory)))
+        except (ConfigError, ValueError) as exc:
+            self.get_logger().warning(f"no desired path in the scene: {exc}")
+
+    def _draw_scene(self) -> None:
+        data, self._latest_state = self._latest_state, None
+        if data is None:
+            return
+        msg = deserialize_message(data, project.FlexJointState)
+        update = self._scene.update(msg.step, project.stamp_ns(msg.header.stamp), msg.theta, msg.contact_force)
+        self._scene_channel.log(update)
+        self.scenes += 1
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    started = time.monotonic()
+    try:
+        node = LiveNode()
+        project.spin(node)
+    except ConfigError as exc:
+        project.exit_on_config_error(NODE_NAME, exc)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            # print, not the logger: after a signal the context is shut down and /rosout is gone
+            print(f"[{NODE_NAME}] stopping: {node.scenes} scene updates in {time.monotonic() - started:.1f} s",
+                  flush=True)
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""What flexjoint_live takes from the rest of the project, in one place (re-pointed here after a refactor).
+
+The topics the live view forwards, with their message types (the names are flexjoint_controller.topics'), the
+``ros2msg`` schema text of a type (flexjoint_tools.msg_definitions, byte for byte what the bags hold), the
+message conversions and the node-parameter helpers of the nodes, and the core's builders.
+"""
+
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray
+from flexjoint_msgs.msg import (
+    ControllerState,
+    FlexJointState,
+    HybridReference,
+    HybridTrajectory,
+    TorqueCommand,
+)
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from flexjoint_controller import topics
+from flexjoint_controller.conversions import stamp_ns, trajectory_from_msg
+from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
+from flexjoint_controller.spinning import spin
+from flexjoint_tools.msg_definitions import full_message_definition
+
+__all__ = [
+    "FORWARDED_TOPICS",
+    "FlexJointState",
+    "HybridTrajectory",
+    "declare_and_validate",
+    "exit_on_config_error",
+    "full_message_definition",
+    "spin",
+    "stamp_ns",
+    "topics",
+    "trajectory_from_msg",
+    "type_name",
+]
+
+FORWARDED_TOPICS: tuple[tuple[str, type], ...] = (
+    (topics.CLOCK, Clock),
+    (topics.STATE, FlexJointState),
+    (topics.JOINT_STATES, JointState),
+    (topics.CONTACT_WRENCH, WrenchStamped),
+    (topics.TORQUE, TorqueCommand),
+    (topics.CONTROLLER_STATE, ControllerState),
+    (topics.TRAJECTORY, HybridTrajectory),
+    (topics.REFERENCE, HybridReference),
+    (topics.DIAGNOSTICS, DiagnosticArray),
+)
+"""(topic, message class) of every topic of the demo, the ones `make demo` records."""
+
+
+def type_name(msg_type: type) -> str:
+    """``pkg/msg/Type`` of an rclpy message class (as ROS reports it, the MCAP schema name)."""
+    module = msg_type.__module__.split(".")[0]
+    return f"{module}/msg/{msg_type.__name__}"
