@@ -57,8 +57,9 @@ PLANT_NODE = (
     ParamSpec(
         "lockstep_pace",
         0.0,
-        "lockstep: simulated seconds per second of wall time, e.g. 1 real time, 0.1 ten times slower (sample k "
-        "is published no earlier than k h / pace after sample 0, for a live view); 0: as fast as the loop runs",
+        "lockstep: simulated seconds per second of wall time, e.g. 1 real time, 0.1 ten times slower "
+        "(sample k is published no earlier than k h / pace after sample 0, for a live view); 0: as fast as "
+        "the loop runs",
         lo=0.0,
         hi=1000.0,
     ),

@@ -119,17 +119,18 @@ class LiveNode(Node):
         p = project.declare_and_validate(self, parameters.COMMON + LIVE_NODE)
         robot = assembly.build_robot(p)
         constraint, task = assembly.build_surface(p, robot, assembly.initial_pose(p, robot))
-        self._scene = SceneBuilder(robot, constraint, task, SceneStyle(force_arrow_m_per_n=p["force_arrow_m_per_n"]))
+        style = SceneStyle(force_arrow_m_per_n=p["force_arrow_m_per_n"])
+        self._scene = SceneBuilder(robot, constraint, task, style)
         self._latest_state: bytes | None = None  # the newest /flexjoint/state not yet drawn
         self.scenes = 0
 
         self.server = start_live_server(p["host"], p["port"], backlog=p["message_backlog"],
                                         listener=_SubscriptionLog(self))
         self._scene_channel = SceneUpdateChannel(SCENE_TOPIC)
-        self._subscriptions = []
+        self._forwarding = []
         for topic, msg_type in project.FORWARDED_TOPICS:
             channel = foxglove.Channel(topic, schema=ros2msg_schema(msg_type), message_encoding="cdr")
-            self._subscriptions.append(
+            self._forwarding.append(
                 self.create_subscription(msg_type, topic, self._forwarder(topic, channel), self._qos(topic),
                                          raw=True)
             )
@@ -177,8 +178,8 @@ class LiveNode(Node):
         if data is None:
             return
         msg = deserialize_message(data, project.FlexJointState)
-        update = self._scene.update(msg.step, project.stamp_ns(msg.header.stamp), msg.theta, msg.contact_force)
-        self._scene_channel.log(update)
+        t_ns = project.stamp_ns(msg.header.stamp)
+        self._scene_channel.log(self._scene.update(msg.step, t_ns, msg.theta, msg.contact_force))
         self.scenes += 1
 
     def close(self) -> None:
@@ -202,8 +203,8 @@ def main(args: list[str] | None = None) -> None:
     finally:
         if node is not None:
             # print, not the logger: after a signal the context is shut down and /rosout is gone
-            print(f"[{NODE_NAME}] stopping: {node.scenes} scene updates in {time.monotonic() - started:.1f} s",
-                  flush=True)
+            wall_s = time.monotonic() - started
+            print(f"[{NODE_NAME}] stopping: {node.scenes} scene updates in {wall_s:.1f} s", flush=True)
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()

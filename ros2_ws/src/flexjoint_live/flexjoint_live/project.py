@@ -8,13 +8,6 @@ message conversions and the node-parameter helpers of the nodes, and the core's 
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
-from flexjoint_msgs.msg import (
-    ControllerState,
-    FlexJointState,
-    HybridReference,
-    HybridTrajectory,
-    TorqueCommand,
-)
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -23,6 +16,13 @@ from flexjoint_controller import topics
 from flexjoint_controller.conversions import stamp_ns, trajectory_from_msg
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_controller.spinning import spin
+from flexjoint_msgs.msg import (
+    ControllerState,
+    FlexJointState,
+    HybridReference,
+    HybridTrajectory,
+    TorqueCommand,
+)
 from flexjoint_tools.msg_definitions import full_message_definition
 
 __all__ = [

@@ -124,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[live] scenario: no parameter file {params}", file=sys.stderr)
         return 2
     if not args.pace > 0:
-        print(f"[live] pace: got {args.pace}; accepted: > 0 (1 real time, 0.1 ten times slower)", file=sys.stderr)
+        print(f"[live] pace: got {args.pace}; accepted: > 0 (1 real time, 0.1 ten times slower)",
+              file=sys.stderr)
         return 2
     results = Path(args.results_dir or root / "results" / "live").resolve()
     lease = None
@@ -134,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         lease = lease_domains(1)  # held until this process exits
         domain = lease.id
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(root / "scripts" / "fastdds_localhost_discovery.xml"))
+    profiles = root / "scripts" / "fastdds_localhost_discovery.xml"
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profiles))
 
     cmd = [*_live_executable(root), "--ros-args", "--params-file", str(params),
            "-p", f"host:={args.host}", "-p", f"port:={args.port}"]
@@ -154,15 +156,15 @@ def main(argv: list[str] | None = None) -> int:
             if live.wait_for("subscribed:", args.wait_for_viewer_s) is None:
                 print("[live] no viewer yet: starting the run", flush=True)
 
-    demo_env = dict(env, SCENARIOS=args.scenario, FLEXJOINT_PACE=repr(args.pace),
-                    FLEXJOINT_DOMAIN_BASE=str(domain), FLEXJOINT_RESULTS_DIR=str(results), FLEXJOINT_REPORT="0")
+    demo_env = dict(env, SCENARIOS=args.scenario, FLEXJOINT_PACE=repr(args.pace), FLEXJOINT_REPORT="0",
+                    FLEXJOINT_DOMAIN_BASE=str(domain), FLEXJOINT_RESULTS_DIR=str(results))
     if args.duration_s:
         demo_env["FLEXJOINT_DURATION_S"] = args.duration_s
     status = subprocess.call(["bash", str(root / "scripts" / "run_demo.sh")], env=demo_env, cwd=root)
     bag = results / args.scenario / "bag"
     if status == 0 and bag.is_dir():
-        subprocess.call([sys.executable, "-m", "flexjoint_live.scene_from_bag", str(bag), "--params", str(params)],
-                        env=env, cwd=root)
+        scene = [sys.executable, "-m", "flexjoint_live.scene_from_bag", str(bag), "--params", str(params)]
+        subprocess.call(scene, env=env, cwd=root)
     if live is not None:
         time.sleep(max(0.0, args.linger_s))
         live.stop()

@@ -72,7 +72,7 @@ def _rotation_x_to(direction: np.ndarray) -> np.ndarray:
 
 
 def link_points_m(robot: RobotModel, theta: np.ndarray) -> np.ndarray:
-    """(n + 2, 3): the world origin, each joint's origin and the end point, by Pinocchio forward kinematics."""
+    """(n + 2, 3): the world origin, each joint's origin and the end point (Pinocchio forward kinematics)."""
     model, data = robot.pin_model, robot.pin_data
     pin.forwardKinematics(model, data, theta)
     frame = model.getFrameId(robot.end_effector_frame)

@@ -47,7 +47,8 @@ def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10)
     for path in bag_files(bag_dir):
         for topic, log_time, _publish_time, data in iter_raw_messages(path):
             if topic == project.topics.TRAJECTORY:
-                builder.set_trajectory(project.trajectory_from_msg(deserialize_message(data, project.HybridTrajectory)))
+                msg = deserialize_message(data, project.HybridTrajectory)
+                builder.set_trajectory(project.trajectory_from_msg(msg))
             elif topic == project.topics.STATE:
                 states.append((log_time, data))
     if not states:
@@ -60,8 +61,8 @@ def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10)
         channel = SceneUpdateChannel(SCENE_TOPIC, context=context)
         for log_time, data in chosen:
             msg = deserialize_message(data, project.FlexJointState)
-            update = builder.update(msg.step, project.stamp_ns(msg.header.stamp), msg.theta, msg.contact_force)
-            channel.log(update, log_time=log_time)
+            t_ns = project.stamp_ns(msg.header.stamp)
+            channel.log(builder.update(msg.step, t_ns, msg.theta, msg.contact_force), log_time=log_time)
     finally:
         writer.close()
     return len(chosen)
@@ -70,7 +71,7 @@ def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10)
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="scene_from_bag", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", type=Path, help="bag folder (or its .mcap file)")
-    p.add_argument("--params", type=Path, required=True, help="the scenario's parameter file (config/<name>.yaml)")
+    p.add_argument("--params", type=Path, required=True, help="the scenario's file (config/<name>.yaml)")
     p.add_argument("--every", type=int, default=10, help="one scene per this many state samples (default 10)")
     p.add_argument("--out", type=Path, default=None, help="output file (default: <bag>/../scene.mcap)")
     args = p.parse_args(argv)

@@ -1,0 +1,226 @@
+"""`make live` (python -m flexjoint_live.run_live) end to end: a Foxglove WebSocket client of our own receives
+/flexjoint/state and the 3D scene during a short paced run, and what it decodes is the bag of the same run;
+a bad port and a port in use give one clear line and the demo still completes.
+
+Each run takes its own leased ROS domain (passed as FLEXJOINT_DOMAIN_BASE) and a free TCP port (port 0).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import socket
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from rclpy.serialization import deserialize_message
+
+from flexjoint_live.layout import PLOTS
+from flexjoint_live.live_node import SCENE_TOPIC
+from flexjoint_msgs.msg import FlexJointState
+from flexjoint_tools.bag_reader import bag_files, iter_raw_messages, read_bag
+from flexjoint_tools.ros_domain import lease_domains
+
+ROOT = Path(__file__).resolve().parents[2]
+STATE = "/flexjoint/state"
+DURATION_S = 0.2
+SAMPLES = round(DURATION_S / 0.001) + 1
+ARROW_M_PER_N = 0.004  # the live node's default force_arrow_m_per_n
+RUN_TIMEOUT_S = 300
+
+
+class LiveRun:
+    """run_live as a child process; its output lines are kept, and `url` is set once it prints it."""
+
+    def __init__(self, out_dir: Path, *args: str) -> None:
+        self.lease = lease_domains(1)
+        env = dict(os.environ, FLEXJOINT_DOMAIN_BASE=str(self.lease.id), FLEXJOINT_ROOT=str(ROOT))
+        cmd = [sys.executable, "-m", "flexjoint_live.run_live", "--scenario", "ideal", "--pace", "1.0",
+               "--duration-s", str(DURATION_S), "--results-dir", str(out_dir), "--linger-s", "1.0", *args]
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, text=True)
+        self.lines: list[str] = []
+        self.url_ready = threading.Event()
+        self.url = ""
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+            match = re.search(r"\[live\] open (ws://\S+) in Foxglove", line)
+            if match:
+                self.url = match.group(1)
+                self.url_ready.set()
+        self.url_ready.set()  # the process ended without a URL
+
+    def finish(self) -> int:
+        try:
+            status = self.proc.wait(RUN_TIMEOUT_S)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+            self._reader.join(5)
+            self.lease.release()
+        return status
+
+    @property
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+
+def _bag_states(bag: Path) -> list[bytes]:
+    return [data for path in bag_files(bag) for topic, _t, _p, data in iter_raw_messages(path)
+            if topic == STATE]
+
+
+def _protobuf_class(schema_name: str, descriptor_set: bytes):
+    """The message class of a protobuf schema as the Foxglove protocol carries it (a FileDescriptorSet)."""
+    pool = descriptor_pool.DescriptorPool()
+    for proto in descriptor_pb2.FileDescriptorSet.FromString(descriptor_set).file:
+        pool.Add(proto)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
+
+
+def _paper_3r_points(theta: np.ndarray) -> np.ndarray:
+    """Origin, joints 1-3 and the end point of the paper's 3R from its geometry (paper_3r.urdf's comment):
+    joint 2 at B = (0, 0.25, 0), links BC = CA = 1 m, x1 = r cos(theta1), x3 = -r sin(theta1)."""
+    t1, t2, t3 = theta
+    b = np.array([0.0, 0.25, 0.0])
+    r_c, r_a = math.cos(t2), math.cos(t2) + math.cos(t2 + t3)
+    c = b + [r_c * math.cos(t1), math.sin(t2), -r_c * math.sin(t1)]
+    a = b + [r_a * math.cos(t1), math.sin(t2) + math.sin(t2 + t3), -r_a * math.sin(t1)]
+    return np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], b, c, a])
+
+
+def _rotate(q, v: np.ndarray) -> np.ndarray:
+    """Rotate v by the unit quaternion q (x, y, z, w)."""
+    u = np.array([q.x, q.y, q.z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + q.w * v)
+
+
+@pytest.fixture(scope="module")
+def watched_run(tmp_path_factory, ws_collect):
+    """One paced run watched by our client from before sample 0 (the launcher waits for its subscription)."""
+    out = tmp_path_factory.mktemp("live")
+    run = LiveRun(out, "--port", "0", "--wait-for-viewer-s", "120")
+    received = None
+    try:
+        assert run.url_ready.wait(120), "run_live printed no URL"
+        assert run.url, f"no live view:\n{run.output}"
+        received = ws_collect(run.url, [STATE, SCENE_TOPIC])
+    finally:
+        status = run.finish()
+    assert status == 0, run.output
+    return received, out / "ideal" / "bag", run.output
+
+
+def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run):
+    received, bag, output = watched_run
+    channel = received.channels[STATE]
+    assert (channel.encoding, channel.schema_encoding, channel.schema_name) == (
+        "cdr", "ros2msg", "flexjoint_msgs/msg/FlexJointState")
+    live = [payload for _t, payload in received.messages.get(STATE, [])]
+    recorded = _bag_states(bag)
+    assert len(recorded) == SAMPLES, output
+    assert len(live) == SAMPLES, f"{len(live)} of {SAMPLES} states reached the client"
+    assert live == recorded  # the CDR bytes as published, sample for sample
+    decoded = [deserialize_message(p, FlexJointState) for p in live]
+    assert [m.step for m in decoded] == list(range(SAMPLES))
+    from_bag = (deserialize_message(p, FlexJointState) for p in recorded)
+    for live_msg, bag_msg in zip(decoded, from_bag, strict=True):
+        np.testing.assert_array_equal(live_msg.theta, bag_msg.theta)
+        np.testing.assert_array_equal(live_msg.contact_force, bag_msg.contact_force)
+
+
+def test_scene_shows_the_bag_states_robot_force_and_path(watched_run):
+    received, bag, _output = watched_run
+    channel = received.channels[SCENE_TOPIC]
+    assert (channel.encoding, channel.schema_name) == ("protobuf", "foxglove.SceneUpdate")
+    scene_class = _protobuf_class(channel.schema_name, channel.schema)
+    updates = [scene_class.FromString(p) for _t, p in received.messages.get(SCENE_TOPIC, [])]
+    assert len(updates) >= 2
+    states = {m.step: m for m in (deserialize_message(p, FlexJointState) for p in _bag_states(bag))}
+    trajectory = read_bag(bag)["/flexjoint/trajectory"][0][1]
+    y_start = [c.segments[0].start_value for c in trajectory.motion]
+    y_end = [c.segments[-1].end_value for c in trajectory.motion]
+    x1_plane = _paper_3r_points(np.asarray(states[0].theta))[-1, 0]  # the plane x1 = x1_0 of the scenario
+    steps = []
+    for update in updates:
+        entities = {e.id: e for e in update.entities}
+        robot = entities["robot"]
+        step = int({kv.key: kv.value for kv in robot.metadata}["step"])
+        steps.append(step)
+        state = states[step]
+        points = np.array([[p.x, p.y, p.z] for p in robot.lines[0].points])
+        np.testing.assert_allclose(points, _paper_3r_points(np.asarray(state.theta)), atol=1e-12)
+        arrow = entities["contact_force"].arrows[0]
+        np.testing.assert_allclose([arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z],
+                                   points[-1], atol=1e-12)
+        force_n = state.contact_force[0]
+        np.testing.assert_allclose(arrow.shaft_length, ARROW_M_PER_N * abs(force_n), rtol=1e-12)
+        direction = np.sign(state.contact_force[0]) * np.array([1.0, 0.0, 0.0])  # lambda n, n = e_x
+        np.testing.assert_allclose(_rotate(arrow.pose.orientation, np.array([1.0, 0.0, 0.0])), direction,
+                                   atol=1e-12)
+        plate = entities["surface"].cubes[0]
+        np.testing.assert_allclose(_rotate(plate.pose.orientation, np.array([0.0, 0.0, 1.0])), [1, 0, 0],
+                                   atol=1e-12)
+        assert plate.pose.position.x == pytest.approx(x1_plane, abs=1e-9)
+        path = np.array([[p.x, p.y, p.z] for p in entities["desired_path"].lines[0].points])
+        np.testing.assert_allclose(path[:, 0], x1_plane, atol=1e-9)  # on the plane
+        np.testing.assert_allclose(path[0, 1:], y_start, atol=1e-12)  # y = (x2, x3) from y^d(0)
+        np.testing.assert_allclose(path[-1, 1:], y_end, atol=1e-12)  # to y^d(end) = start + travel
+    assert steps == sorted(steps) and len(set(steps)) == len(steps)
+    assert steps[-1] == SAMPLES - 1  # the final state is drawn too
+
+
+def test_layout_paths_resolve_in_the_bag(watched_run):
+    _received, bag, _output = watched_run
+    messages = read_bag(bag)
+    for title, series in PLOTS.items():
+        for path, _label, _style, _color in series:
+            topic, _, rest = path.partition(".")
+            if topic.startswith("/foxglove_script/"):
+                continue  # the user script's output; its input fields are checked in test_layout
+            assert messages.get(topic), f"{title}: no {topic} in the bag"
+            field, index = re.fullmatch(r"(\w+)\[(\d+)\]", rest).groups()
+            value = getattr(messages[topic][-1][1], field)
+            assert int(index) < len(value), f"{path}: {field} has {len(value)} elements"
+
+
+def _run_without_live_view(tmp_path: Path, port: str) -> tuple[int, str, Path]:
+    run = LiveRun(tmp_path, "--port", port, "--wait-for-viewer-s", "0")
+    status = run.finish()
+    return status, run.output, tmp_path / "ideal" / "bag"
+
+
+def test_port_in_use_is_one_line_and_the_demo_completes(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        status, output, bag = _run_without_live_view(tmp_path, str(port))
+    errors = [line for line in output.splitlines() if "flexjoint_live: port:" in line]
+    assert len(errors) == 1, output
+    assert f"got {port}" in errors[0] and "Address already in use" in errors[0]
+    assert "Traceback" not in output
+    assert "[live] no live view" in output
+    assert status == 0, output
+    assert len(_bag_states(bag)) == SAMPLES
+
+
+def test_port_out_of_range_is_one_line_and_the_demo_completes(tmp_path):
+    status, output, bag = _run_without_live_view(tmp_path, "70000")
+    errors = [line for line in output.splitlines() if "flexjoint_live: port:" in line]
+    assert len(errors) == 1, output
+    assert "got 70000" in errors[0] and "<= 65535" in errors[0]
+    assert "Traceback" not in output
+    assert status == 0, output
+    assert len(_bag_states(bag)) == SAMPLES
