@@ -1,6 +1,11 @@
 """Fixture `ws_collect`: a Foxglove WebSocket protocol (foxglove.websocket.v1) client of our own, on the
 `websockets` package (not the SDK that serves it).
 
+The protocol is the Foxglove WebSocket protocol v1 (foxglove/ws-protocol docs/spec.md). foxglove-sdk 0.30.3
+negotiates it under the subprotocol name `foxglove.sdk.v1` (or `foxglove.sdk.v1.1`) and refuses a client that
+offers only the older name `foxglove.websocket.v1` (HTTP 400); the client offers both, as current Foxglove and
+Lichtblick releases do.
+
 Text frames are JSON with an `op` (serverInfo, advertise, ...); a binary Message Data frame is opcode 0x01,
 uint32 subscription id, uint64 receive timestamp [ns] (little endian), then the payload as the channel's
 `encoding` says (here `cdr` or `protobuf`).
@@ -17,7 +22,7 @@ from dataclasses import dataclass, field
 import pytest
 import websockets
 
-SUBPROTOCOL = "foxglove.websocket.v1"
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 MESSAGE_DATA = 0x01
 _HEADER = struct.Struct("<BIQ")
 
@@ -34,6 +39,7 @@ class Channel:
 
 @dataclass
 class Received:
+    subprotocol: str = ""
     server_info: dict = field(default_factory=dict)
     channels: dict[str, Channel] = field(default_factory=dict)
     messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)  # topic -> (time ns, payload)
@@ -50,10 +56,10 @@ async def collect(url: str, topics: list[str], *, advertise_timeout_s: float = 3
     """Connect, wait until every topic is advertised, subscribe to them all in one request, and collect the
     messages until the server closes the connection."""
     out = Received()
-    async with websockets.connect(url, subprotocols=[SUBPROTOCOL], max_size=None) as ws:
-        if ws.subprotocol != SUBPROTOCOL:
+    async with websockets.connect(url, subprotocols=list(SUBPROTOCOLS), max_size=None) as ws:
+        out.subprotocol = ws.subprotocol
+        if ws.subprotocol not in SUBPROTOCOLS:
             raise AssertionError(f"server chose subprotocol {ws.subprotocol!r}")
-        by_sub: dict[int, str] = {}
         async with asyncio.timeout(advertise_timeout_s):
             while not all(t in out.channels for t in topics):
                 frame = await ws.recv()

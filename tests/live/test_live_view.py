@@ -40,7 +40,9 @@ class LiveRun:
 
     def __init__(self, out_dir: Path, *args: str) -> None:
         self.lease = lease_domains(1)
-        env = dict(os.environ, FLEXJOINT_DOMAIN_BASE=str(self.lease.id), FLEXJOINT_ROOT=str(ROOT))
+        # a start delay of 3 s: the recorder has discovered the plant before sample 0 (run_demo.sh's note)
+        env = dict(os.environ, FLEXJOINT_DOMAIN_BASE=str(self.lease.id), FLEXJOINT_ROOT=str(ROOT),
+                   FLEXJOINT_START_DELAY_S="3.0")
         cmd = [sys.executable, "-m", "flexjoint_live.run_live", "--scenario", "ideal", "--pace", "1.0",
                "--duration-s", str(DURATION_S), "--results-dir", str(out_dir), "--linger-s", "1.0", *args]
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -124,6 +126,8 @@ def watched_run(tmp_path_factory, ws_collect):
 
 def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run):
     received, bag, output = watched_run
+    assert received.subprotocol == "foxglove.sdk.v1"
+    assert received.server_info["op"] == "serverInfo"
     channel = received.channels[STATE]
     assert (channel.encoding, channel.schema_encoding, channel.schema_name) == (
         "cdr", "ros2msg", "flexjoint_msgs/msg/FlexJointState")

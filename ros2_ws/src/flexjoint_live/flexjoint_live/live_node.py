@@ -79,12 +79,15 @@ class _SubscriptionLog:
 
     def __init__(self, node: Node) -> None:
         self._logger = node.get_logger()
+        self.enabled = True  # off while the server stops (its clients unsubscribe after the context is gone)
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
-        self._logger.info(f"client {client.id} subscribed: {channel.topic}")
+        if self.enabled:
+            self._logger.info(f"client {client.id} subscribed: {channel.topic}")
 
     def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
-        self._logger.info(f"client {client.id} unsubscribed: {channel.topic}")
+        if self.enabled:
+            self._logger.info(f"client {client.id} unsubscribed: {channel.topic}")
 
 
 def start_live_server(host: str, port: int, *, backlog: int, listener: Any = None) -> WebSocketServer:
@@ -124,8 +127,9 @@ class LiveNode(Node):
         self._latest_state: bytes | None = None  # the newest /flexjoint/state not yet drawn
         self.scenes = 0
 
+        self._listener = _SubscriptionLog(self)
         self.server = start_live_server(p["host"], p["port"], backlog=p["message_backlog"],
-                                        listener=_SubscriptionLog(self))
+                                        listener=self._listener)
         self._scene_channel = SceneUpdateChannel(SCENE_TOPIC)
         self._forwarding = []
         for topic, msg_type in project.FORWARDED_TOPICS:
@@ -185,6 +189,7 @@ class LiveNode(Node):
     def close(self) -> None:
         """Stop the server (idempotent)."""
         if self.server is not None:
+            self._listener.enabled = False
             self.server.stop()
             self.server = None
 
