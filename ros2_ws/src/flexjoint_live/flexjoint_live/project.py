@@ -1,7 +1,8 @@
 """What flexjoint_live takes from the rest of the project, in one place (re-pointed here after a refactor).
 
 The topics the live view forwards, with their message types (the names are flexjoint_controller.topics'), the
-``ros2msg`` schema text of a type (flexjoint_tools.msg_definitions, byte for byte what the bags hold), the
+``ros2msg`` schema text of a type (flexjoint_tools.msg_definitions, byte for byte what the bags hold), a
+recorded run's arrays (flexjoint_tools.run_data, for the README's picture), the
 message conversions and the node-parameter helpers of the nodes, and the core's builders.
 """
 
@@ -24,6 +25,7 @@ from flexjoint_msgs.msg import (
     TorqueCommand,
 )
 from flexjoint_tools.msg_definitions import full_message_definition
+from flexjoint_tools.run_data import load_run
 
 __all__ = [
     "FORWARDED_TOPICS",
@@ -32,6 +34,7 @@ __all__ = [
     "declare_and_validate",
     "exit_on_config_error",
     "full_message_definition",
+    "load_run",
     "spin",
     "stamp_ns",
     "topics",
