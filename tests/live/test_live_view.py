@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
 from flexjoint_live.layout import PLOTS
 from flexjoint_live.live_node import SCENE_TOPIC
+from flexjoint_live.project import FORWARDED_TOPICS
 from flexjoint_msgs.msg import FlexJointState
 from flexjoint_tools.bag_reader import bag_files, iter_raw_messages, read_bag
 from flexjoint_tools.ros_domain import lease_domains
@@ -142,6 +144,18 @@ def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run)
     for live_msg, bag_msg in zip(decoded, from_bag, strict=True):
         np.testing.assert_array_equal(live_msg.theta, bag_msg.theta)
         np.testing.assert_array_equal(live_msg.contact_force, bag_msg.contact_force)
+
+
+def test_every_topic_is_advertised_with_the_bags_schema(watched_run):
+    received, bag, _output = watched_run
+    with open(bag_files(bag)[0], "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    bag_schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+    assert set(received.channels) == {topic for topic, _type in FORWARDED_TOPICS} | {SCENE_TOPIC}
+    for topic, _type in FORWARDED_TOPICS:
+        live, recorded = received.channels[topic], bag_schemas[topic]
+        assert (live.encoding, live.schema_encoding) == ("cdr", "ros2msg"), topic
+        assert (live.schema_name, live.schema) == (recorded.name, recorded.data), topic
 
 
 def test_scene_shows_the_bag_states_robot_force_and_path(watched_run):
