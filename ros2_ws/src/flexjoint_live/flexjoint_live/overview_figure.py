@@ -80,8 +80,9 @@ def overview_figure(results_dir: Path, scenario: str, params_file: Path, out: Pa
         setter(centre - span, centre + span)
     ax3.legend(loc="upper left", fontsize=8)
     times = ", ".join(f"{t:g}" for t in SNAPSHOT_TIMES_S)
-    ax3.set_title(f"3R arm, flexible joints, at t = {times} s (light to dark)\non the plane $x_1 = x_{{1,0}}$; "
-                  f"red: contact force ({FORCE_ARROW_M_PER_N * 1e3:g} mm/N)", fontsize=10)
+    ax3.set_title(f"3R arm, flexible joints, at t = {times} s (light to dark)\n"
+                  f"on the plane $x_1 = x_{{1,0}}$; red: contact force ({FORCE_ARROW_M_PER_N * 1e3:g} mm/N)",
+                  fontsize=10)
 
     ax_y = fig.add_subplot(grid[1])
     for i, colour in enumerate(("tab:blue", "tab:orange")):
