@@ -198,6 +198,27 @@ def test_scene_shows_the_bag_states_robot_force_and_path(watched_run):
     assert steps[-1] == SAMPLES - 1  # the final state is drawn too
 
 
+def test_scene_file_of_the_bag_is_on_the_bags_timeline(watched_run):
+    """run_live wrote <scenario>/scene.mcap (scene_from_bag): one scene per 10 states and the last, each at
+    its state's log time in the bag, drawing that state."""
+    _received, bag, _output = watched_run
+    with open(bag_files(bag)[0], "rb") as stream:
+        state_times = [m.log_time for _s, c, m in make_reader(stream).iter_messages(topics=[STATE])]
+    with open(bag.parent / "scene.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        scenes = [(s, m) for s, _c, m in reader.iter_messages(topics=[SCENE_TOPIC])]
+    expected = [i for i in range(SAMPLES) if i % 10 == 0 or i == SAMPLES - 1]
+    assert [m.log_time for _s, m in scenes] == [state_times[i] for i in expected]
+    scene_class = _protobuf_class(scenes[0][0].name, scenes[0][0].data)
+    states = [deserialize_message(p, FlexJointState) for p in _bag_states(bag)]
+    for (_schema, message), i in zip(scenes, expected, strict=True):
+        robot = {e.id: e for e in scene_class.FromString(message.data).entities}["robot"]
+        assert {kv.key: kv.value for kv in robot.metadata}["step"] == str(i)
+        tip = robot.lines[0].points[-1]
+        np.testing.assert_allclose([tip.x, tip.y, tip.z], _paper_3r_points(np.asarray(states[i].theta))[-1],
+                                   atol=1e-12)
+
+
 def test_layout_paths_resolve_in_the_bag(watched_run):
     _received, bag, _output = watched_run
     messages = read_bag(bag)
