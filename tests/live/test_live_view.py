@@ -43,7 +43,6 @@ class LiveRun:
     def __init__(self, out_dir: Path, *args: str) -> None:
         self.lease = lease_domains(1)
         env = dict(os.environ, FLEXJOINT_DOMAIN_BASE=str(self.lease.id), FLEXJOINT_ROOT=str(ROOT))
-        env.pop("FLEXJOINT_START_DELAY_S", None)  # run_live's own default (3 s: the bag has sample 0)
         cmd = [sys.executable, "-m", "flexjoint_live.run_live", "--scenario", "ideal", "--pace", "1.0",
                "--duration-s", str(DURATION_S), "--results-dir", str(out_dir), "--linger-s", "1.0", *args]
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -14,8 +14,10 @@ connection, with the layout foxglove/flexjoint.json). Channels:
   that latest state and the trajectory (once) are decoded, on a timer, not in the message callbacks.
 
 It reads the scenario's `/**` parameters (robot, initial pose, constraint) to build the robot model and the
-plane as the plant does. It is not on the control loop: nothing waits for it (its subscriptions are
-RELIABLE KEEP_LAST like the loop's, so a slow live node loses old samples, never delays the plant).
+plane as the plant does. It is not on the control loop: nothing waits for it. Its subscriptions are RELIABLE
+KEEP_LAST (SUBSCRIPTION_DEPTH), like the controller's: DDS acknowledges a KEEP_LAST reader's samples as they
+arrive, so the publishers' KEEP_ALL back-pressure (flexjoint_controller.publishing) never waits for it, and a
+live node that falls behind loses its oldest samples instead.
 
 A port or host that cannot be served (out of range, in use, unknown host) is a configuration error: one
 line on stderr naming the parameter, exit status 2, and the demo goes on without a live view.

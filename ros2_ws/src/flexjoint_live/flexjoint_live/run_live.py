@@ -7,8 +7,7 @@
 2. prints the URL to open in Foxglove, and waits up to --wait-for-viewer-s for a client to subscribe, so a
    viewer sees the run from sample 0;
 3. runs the scenario with scripts/run_demo.sh (SCENARIOS=<scenario>, the plant's lockstep paced at --pace
-   simulated seconds per wall second: 1 real time, 0.1 ten times slower; the plant's start delay 3 s unless
-   FLEXJOINT_START_DELAY_S says otherwise, so that the bag has sample 0 too), recorded into
+   simulated seconds per wall second: 1 real time, 0.1 ten times slower), recorded into
    <results>/<scenario>/bag as `make demo` does, then writes the same 3D scene for that bag
    (<results>/<scenario>/scene.mcap, flexjoint_live.scene_from_bag);
 4. stops the live node --linger-s after the run.
@@ -161,8 +160,6 @@ def main(argv: list[str] | None = None) -> int:
                     FLEXJOINT_DOMAIN_BASE=str(domain), FLEXJOINT_RESULTS_DIR=str(results))
     if args.duration_s:
         demo_env["FLEXJOINT_DURATION_S"] = args.duration_s
-    # the recorder is only sure to have discovered the plant before sample 0 after about 3 s (run_demo.sh)
-    demo_env.setdefault("FLEXJOINT_START_DELAY_S", "3.0")
     status = subprocess.call(["bash", str(root / "scripts" / "run_demo.sh")], env=demo_env, cwd=root)
     bag = results / args.scenario / "bag"
     if status == 0 and bag.is_dir():
