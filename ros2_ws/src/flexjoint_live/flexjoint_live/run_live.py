@@ -163,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     status = subprocess.call(["bash", str(root / "scripts" / "run_demo.sh")], env=demo_env, cwd=root)
     bag = results / args.scenario / "bag"
     if status == 0 and bag.is_dir():
-        scene = [sys.executable, "-m", "flexjoint_live.scene_from_bag", str(bag), "--params", str(params)]
+        scene = [sys.executable, "-m", "flexjoint_live.scene_from_bag", str(bag)]  # parameters from the bag
         subprocess.call(scene, env=env, cwd=root)
     if live is not None:
         time.sleep(max(0.0, args.linger_s))

@@ -1,21 +1,24 @@
 """The live view's 3D scene for a recorded bag: `<bag>/../scene.mcap`, to open in Foxglove with the bag.
 
-    scene_from_bag results/ideal/bag --params config/ideal.yaml [--every 10] [--out results/ideal/scene.mcap]
+    scene_from_bag results/ideal/bag [--params config/ideal.yaml] [--every 10] [--out <bag>/../scene.mcap]
 
 Reads the bag's /flexjoint/trajectory and /flexjoint/state (CDR, deserialized with rclpy) and writes one
 ``/flexjoint/scene`` SceneUpdate (flexjoint_live.scene, the same builder as the live node) for every
 `--every`-th state sample and the last one, each with the log time of its state in the bag, so that
 Foxglove, opening the bag's ``.mcap`` and this file together, shows the scene on the bag's timeline.
-The scenario's parameter file gives the robot, the initial pose and the plane (until the bag carries them).
+The robot, the initial pose and the plane come from the scenario's parameter file: the one the recorder
+stored in the bag's metadata.yaml (custom_data ``parameters``), or --params.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 import foxglove
+import yaml
 from foxglove.channels import SceneUpdateChannel
 from rclpy.serialization import deserialize_message
 
@@ -26,7 +29,7 @@ from flexjoint_live.live_node import SCENE_TOPIC
 from flexjoint_live.scene import SceneBuilder
 from flexjoint_tools.bag_reader import bag_files, iter_raw_messages
 
-__all__ = ["scene_params", "write_scene_mcap", "main"]
+__all__ = ["bag_parameters_text", "scene_params", "write_scene_mcap", "main"]
 
 
 def scene_params(params_file: Path) -> dict:
@@ -34,6 +37,18 @@ def scene_params(params_file: Path) -> dict:
     plant = parameters.load_scenario_file(params_file)["flexjoint_plant"]
     names = {s.name for s in parameters.COMMON}
     return parameters.validate(parameters.COMMON, {k: v for k, v in plant.items() if k in names})
+
+
+def bag_parameters_text(bag_dir: Path) -> str:
+    """The scenario parameter file's text the recorder stored in `<bag>/metadata.yaml` (custom_data)."""
+    meta = Path(bag_dir) / "metadata.yaml"
+    try:
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        text = (info.get("custom_data") or {})["parameters"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        raise ConfigError("params", str(meta), "a bag whose metadata.yaml custom_data has the run's "
+                          "parameters, or --params config/<scenario>.yaml") from None
+    return str(text)
 
 
 def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10) -> int:
@@ -71,13 +86,21 @@ def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10)
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="scene_from_bag", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", type=Path, help="bag folder (or its .mcap file)")
-    p.add_argument("--params", type=Path, required=True, help="the scenario's file (config/<name>.yaml)")
+    p.add_argument("--params", type=Path, default=None,
+                   help="the scenario's file (config/<name>.yaml); default: the one stored in the bag")
     p.add_argument("--every", type=int, default=10, help="one scene per this many state samples (default 10)")
     p.add_argument("--out", type=Path, default=None, help="output file (default: <bag>/../scene.mcap)")
     args = p.parse_args(argv)
     out = args.out or args.bag.resolve().parent / "scene.mcap"
     try:
-        count = write_scene_mcap(args.bag, scene_params(args.params), out, every=args.every)
+        if args.params is None:
+            with tempfile.TemporaryDirectory() as tmp:
+                params_file = Path(tmp) / "params.yaml"
+                params_file.write_text(bag_parameters_text(args.bag), encoding="utf-8")
+                params = scene_params(params_file)
+        else:
+            params = scene_params(args.params)
+        count = write_scene_mcap(args.bag, params, out, every=args.every)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"scene_from_bag: {exc}", file=sys.stderr)
         return 2
