@@ -1,5 +1,6 @@
-"""foxglove/flexjoint.json: the committed layout is the one flexjoint_live.layout builds, and every plotted
-message path names a forwarded topic and a field of its message type (or the layout's user script output)."""
+"""foxglove/flexjoint.json (the app's import format) and flexjoint.sdk.json: the committed layouts are the
+ones flexjoint_live.layout builds, and every plotted message path names a forwarded topic and a field of its
+message type (or the layout's user script output)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,21 @@ import json
 import re
 from pathlib import Path
 
-from flexjoint_live.layout import ERRORS_SCRIPT, ERRORS_SCRIPT_TOPIC, PLOTS, layout_json
+from flexjoint_live.layout import (
+    CLASSIC_SCRIPT_PREFIX,
+    ERRORS_SCRIPT,
+    ERRORS_SCRIPT_TOPIC,
+    FILES,
+    PLOTS,
+    layout_json,
+)
 from flexjoint_live.live_node import SCENE_TOPIC
 from flexjoint_live.project import FORWARDED_TOPICS
 from flexjoint_msgs.msg import ControllerState
 
 ROOT = Path(__file__).resolve().parents[2]
-LAYOUT = ROOT / "foxglove" / "flexjoint.json"
+LAYOUT = ROOT / "foxglove" / "flexjoint.sdk.json"
+CLASSIC = ROOT / "foxglove" / "flexjoint.json"
 PATH_RE = re.compile(r"(/[\w/]+)\.(\w+)\[(\d+)\]")
 
 
@@ -24,9 +33,35 @@ def _panels(node: dict):
         yield from _panels(item["content"])
 
 
-def test_committed_layout_is_the_generated_one():
-    regenerate = "python -m flexjoint_live.layout > foxglove/flexjoint.json"
-    assert LAYOUT.read_text() == layout_json(), f"out of date: {regenerate}"
+def test_committed_layouts_are_the_generated_ones():
+    for name, kind in FILES.items():
+        text = (ROOT / "foxglove" / name).read_text()
+        assert text == layout_json(kind), f"{name} out of date: python -m flexjoint_live.layout foxglove"
+
+
+def _leaves(tree):
+    if isinstance(tree, str):
+        yield tree
+    else:
+        assert tree["direction"] in ("row", "column") and 0 < tree["splitPercentage"] < 100
+        yield from _leaves(tree["first"])
+        yield from _leaves(tree["second"])
+
+
+def test_classic_layout_holds_the_same_panels_and_paths():
+    classic = json.loads(CLASSIC.read_text())
+    leaves = list(_leaves(classic["layout"]))
+    assert sorted(leaves) == sorted(classic["configById"])  # every panel placed once
+    assert sorted(k.split("!")[0] for k in leaves) == ["3D", "DiagnosticSummary"] + ["Plot"] * len(PLOTS)
+    plots = [c for k, c in classic["configById"].items() if k.startswith("Plot!")]
+    plotted = [series["value"] for config in plots for series in config["paths"]]
+    expected = [path.replace("/foxglove_script/", CLASSIC_SCRIPT_PREFIX)
+                for series in PLOTS.values() for path, *_ in series]
+    assert plotted == expected
+    (script,) = classic["userNodes"].values()
+    assert f'output = "{CLASSIC_SCRIPT_PREFIX}flexjoint_errors"' in script["sourceCode"]
+    three_dee = next(c for k, c in classic["configById"].items() if k.startswith("3D!"))
+    assert three_dee["topics"][SCENE_TOPIC]["visible"] is True
 
 
 def test_layout_has_the_papers_plots_the_3d_panel_and_the_diagnostics():

@@ -1,6 +1,12 @@
-"""The Foxglove layout of the project (foxglove/flexjoint.json), made with the SDK's layout API.
+"""The Foxglove layout of the project, made with the SDK's layout API, in two files:
 
-    python -m flexjoint_live.layout > foxglove/flexjoint.json
+    python -m flexjoint_live.layout foxglove
+
+- foxglove/flexjoint.json: the layout file the Foxglove app (and Lichtblick, Foxglove Studio) exports and
+  imports (Layout > Import from file): `configById` panel configs, a `layout` split tree, `userNodes`;
+  converted from the SDK's layout tree (`classic_layout`);
+- foxglove/flexjoint.sdk.json: the same layout as the SDK serializes it (`Layout.to_json`, version 1), for
+  the SDK's own uses of layouts.
 
 Panels: the paper's figures as plots (Figs 2, 4, 7: y and y^d; Figs 3, 5, 8: the contact force and lambda^d;
 Figs 6, 9: the torques T), the tracking errors (a user script: y^d - y and lambda^d - lambda_used from
@@ -13,6 +19,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import foxglove.layouts as fl
 
@@ -20,6 +27,9 @@ __all__ = ["PLOTS", "ERRORS_SCRIPT_TOPIC", "ERRORS_SCRIPT", "build_layout", "mai
 
 SCENE_TOPIC = "/flexjoint/scene"
 ERRORS_SCRIPT_TOPIC = "/foxglove_script/flexjoint_errors"
+CLASSIC_SCRIPT_PREFIX = "/studio_script/"  # user script outputs in the app's exported layouts
+CLASSIC_PANEL_TYPES = {"Plot": "Plot", "ThreeDee": "3D", "DiagnosticsSummary": "DiagnosticSummary"}
+FILES = {"flexjoint.json": "classic", "flexjoint.sdk.json": "sdk"}
 
 # title -> [(message path, label, line style, colour index)]: a response and its desired value share a colour
 PLOTS: dict[str, list[tuple[str, str, str, int]]] = {
@@ -74,9 +84,11 @@ export default function script(event: Input<"/flexjoint/controller_state">): Out
 
 
 def _plot(title: str, series: list[tuple[str, str, str, int]]) -> fl.PlotPanel:
-    paths = [fl.PlotSeries(value=path, label=label, line_style=style, color=_COLORS[color])
+    # enabled and the receive time (a bag's log time) explicit: older app versions read them from the file
+    paths = [fl.PlotSeries(value=path, label=label, line_style=style, color=_COLORS[color], enabled=True,
+                           timestamp_method="receiveTime")
              for path, label, style, color in series]
-    config = fl.PlotConfig(paths=paths, show_legend=True, legend_display="top")
+    config = fl.PlotConfig(paths=paths, show_legend=True, legend_display="top", x_axis_val="timestamp")
     return fl.PlotPanel(title=title, config=config)
 
 
@@ -112,13 +124,53 @@ def build_layout() -> fl.Layout:
                                                                      source_code=ERRORS_SCRIPT)})
 
 
-def layout_json() -> str:
-    """The layout as the committed file holds it (indented JSON, a final newline)."""
-    return json.dumps(json.loads(build_layout().to_json()), indent=2) + "\n"
+def classic_layout(sdk: dict) -> dict:
+    """The SDK's layout (a `Layout.to_json` dict) in the app's export format: each panel's config under
+    `<type>!<id>` in `configById` (its title as `foxglovePanelTitle`), splits as a binary `layout` tree
+    (first, second, direction, splitPercentage), user scripts as `userNodes` (outputs /studio_script/...)."""
+    config_by_id: dict[str, dict] = {}
+
+    def node(content: dict):
+        if content["type"] == "panel":
+            kind = CLASSIC_PANEL_TYPES[content["panelType"]]
+            panel_id = f"{kind}!flexjoint{len(config_by_id)}"
+            config = dict(content.get("config") or {})
+            if content.get("title"):
+                config["foxglovePanelTitle"] = content["title"]
+            config_by_id[panel_id] = config
+            return panel_id
+        if content["type"] != "split":
+            raise ValueError(f"no classic form for a {content['type']} container")
+        return split(content["items"], content["direction"])
+
+    def split(items: list[dict], direction: str):
+        if len(items) == 1:
+            return node(items[0]["content"])
+        total = sum(item.get("proportion", 1) for item in items)
+        first = node(items[0]["content"])
+        return {"first": first, "second": split(items[1:], direction), "direction": direction,
+                "splitPercentage": round(100.0 * items[0].get("proportion", 1) / total, 3)}
+
+    tree = node(sdk["content"])
+    user_nodes = {key: {"name": script["name"], "sourceCode": script["sourceCode"]}
+                  for key, script in (sdk.get("userScripts") or {}).items()}
+    classic = {"configById": config_by_id, "globalVariables": sdk.get("variables") or {},
+               "userNodes": user_nodes, "playbackConfig": {"speed": 1.0}, "layout": tree}
+    return json.loads(json.dumps(classic).replace("/foxglove_script/", CLASSIC_SCRIPT_PREFIX))
 
 
-def main() -> int:
-    sys.stdout.write(layout_json())
+def layout_json(kind: str = "classic") -> str:
+    """A committed layout file's text (indented JSON, a final newline): kind "classic" or "sdk"."""
+    sdk = json.loads(build_layout().to_json())
+    return json.dumps(classic_layout(sdk) if kind == "classic" else sdk, indent=2) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    folder = Path((argv if argv is not None else sys.argv[1:] or ["foxglove"])[0])
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, kind in FILES.items():
+        (folder / name).write_text(layout_json(kind), encoding="utf-8")
+        print(f"layout: {folder / name}")
     return 0
 
 
