@@ -2,9 +2,9 @@
 `websockets` package (not the SDK that serves it).
 
 The protocol is the Foxglove WebSocket protocol v1 (foxglove/ws-protocol docs/spec.md). foxglove-sdk 0.30.3
-negotiates it under the subprotocol name `foxglove.sdk.v1` (or `foxglove.sdk.v1.1`) and refuses a client that
-offers only the older name `foxglove.websocket.v1` (HTTP 400); the client offers both, as current Foxglove and
-Lichtblick releases do.
+negotiates it under the subprotocol name `foxglove.sdk.v1` (or `foxglove.sdk.v1.1`), the live node's front
+also under the older name `foxglove.websocket.v1`; by default the client offers both, as current Foxglove
+and Lichtblick releases do.
 
 Text frames are JSON with an `op` (serverInfo, advertise, ...); a binary Message Data frame is opcode 0x01,
 uint32 subscription id, uint64 receive timestamp [ns] (little endian), then the payload as the channel's
@@ -52,13 +52,14 @@ def _channel(c: dict) -> Channel:
     return Channel(c["id"], c["topic"], c["encoding"], c["schemaName"], schema, encoding)
 
 
-async def collect(url: str, topics: list[str], *, advertise_timeout_s: float = 30.0) -> Received:
+async def collect(url: str, topics: list[str], *, subprotocols: tuple[str, ...] = SUBPROTOCOLS,
+                  advertise_timeout_s: float = 30.0) -> Received:
     """Connect, wait until every topic is advertised, subscribe to them all in one request, and collect the
     messages until the server closes the connection."""
     out = Received()
-    async with websockets.connect(url, subprotocols=list(SUBPROTOCOLS), max_size=None) as ws:
+    async with websockets.connect(url, subprotocols=list(subprotocols), max_size=None) as ws:
         out.subprotocol = ws.subprotocol
-        if ws.subprotocol not in SUBPROTOCOLS:
+        if ws.subprotocol not in subprotocols:
             raise AssertionError(f"server chose subprotocol {ws.subprotocol!r}")
         async with asyncio.timeout(advertise_timeout_s):
             while not all(t in out.channels for t in topics):
@@ -90,5 +91,9 @@ def _on_text(msg: dict, out: Received) -> None:
 
 @pytest.fixture(scope="session")
 def ws_collect():
-    """``ws_collect(url, topics) -> Received``: connect, subscribe and collect until the server closes."""
-    return lambda url, topics: asyncio.run(collect(url, topics))
+    """``ws_collect(url, [(topics, subprotocols), ...]) -> [Received, ...]``: one client per entry, all at
+    once; each connects, subscribes and collects until the server closes."""
+    async def clients(url, specs):
+        return await asyncio.gather(*(collect(url, topics, subprotocols=protos) for topics, protos in specs))
+
+    return lambda url, specs: asyncio.run(clients(url, specs))

@@ -14,6 +14,7 @@ import socket
 import subprocess
 import sys
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from rclpy.serialization import deserialize_message
 from flexjoint_live.layout import PLOTS
 from flexjoint_live.live_node import SCENE_TOPIC
 from flexjoint_live.project import FORWARDED_TOPICS
+from flexjoint_live.subprotocol_front import LEGACY_SUBPROTOCOL
 from flexjoint_msgs.msg import FlexJointState
 from flexjoint_tools.bag_reader import bag_files, iter_raw_messages, read_bag
 from flexjoint_tools.ros_domain import lease_domains
@@ -35,6 +37,14 @@ DURATION_S = 0.2
 SAMPLES = round(DURATION_S / 0.001) + 1
 ARROW_M_PER_N = 0.004  # the live node's default force_arrow_m_per_n
 RUN_TIMEOUT_S = 300
+
+
+@dataclass
+class Watched:
+    received: object  # conftest.Received of the client watching from before sample 0
+    legacy: object  # conftest.Received of the client offering only foxglove.websocket.v1
+    bag: Path
+    output: str
 
 
 class LiveRun:
@@ -110,22 +120,36 @@ def _rotate(q, v: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def watched_run(tmp_path_factory, ws_collect):
-    """One paced run watched by our client from before sample 0 (the launcher waits for its subscription)."""
+    """One paced run watched by our clients: the first (offering foxglove.sdk.v1 and foxglove.websocket.v1)
+    from before sample 0, as the launcher waits for a subscription; a second one offering only
+    foxglove.websocket.v1, connected at the same time (`legacy_client`)."""
     out = tmp_path_factory.mktemp("live")
     run = LiveRun(out, "--port", "0", "--wait-for-viewer-s", "120")
     received = None
     try:
         assert run.url_ready.wait(120), "run_live printed no URL"
         assert run.url, f"no live view:\n{run.output}"
-        received = ws_collect(run.url, [STATE, SCENE_TOPIC])
+        received = ws_collect(run.url, [([STATE, SCENE_TOPIC], ("foxglove.sdk.v1", LEGACY_SUBPROTOCOL)),
+                                        ([STATE], (LEGACY_SUBPROTOCOL,))])
     finally:
         status = run.finish()
     assert status == 0, run.output
-    return received, out / "ideal" / "bag", run.output
+    return Watched(received[0], received[1], out / "ideal" / "bag", run.output)
+
+
+def test_a_client_asking_for_foxglove_websocket_v1_gets_the_bags_states(watched_run):
+    legacy, bag = watched_run.legacy, watched_run.bag
+    assert legacy.subprotocol == LEGACY_SUBPROTOCOL
+    assert legacy.server_info["op"] == "serverInfo"
+    recorded = {deserialize_message(p, FlexJointState).step: p for p in _bag_states(bag)}
+    live = [payload for _t, payload in legacy.messages.get(STATE, [])]
+    assert live, "no state reached the foxglove.websocket.v1 client"
+    for payload in live:  # it joined at about the same time: every state it got is the bag's one
+        assert payload == recorded[deserialize_message(payload, FlexJointState).step]
 
 
 def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run):
-    received, bag, output = watched_run
+    received, bag, output = watched_run.received, watched_run.bag, watched_run.output
     assert received.subprotocol == "foxglove.sdk.v1"
     assert received.server_info["op"] == "serverInfo"
     channel = received.channels[STATE]
@@ -145,7 +169,7 @@ def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run)
 
 
 def test_every_topic_is_advertised_with_the_bags_schema(watched_run):
-    received, bag, _output = watched_run
+    received, bag = watched_run.received, watched_run.bag
     with open(bag_files(bag)[0], "rb") as stream:
         summary = make_reader(stream).get_summary()
     bag_schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
@@ -157,7 +181,7 @@ def test_every_topic_is_advertised_with_the_bags_schema(watched_run):
 
 
 def test_scene_shows_the_bag_states_robot_force_and_path(watched_run):
-    received, bag, _output = watched_run
+    received, bag = watched_run.received, watched_run.bag
     channel = received.channels[SCENE_TOPIC]
     assert (channel.encoding, channel.schema_name) == ("protobuf", "foxglove.SceneUpdate")
     scene_class = _protobuf_class(channel.schema_name, channel.schema)
@@ -200,7 +224,7 @@ def test_scene_shows_the_bag_states_robot_force_and_path(watched_run):
 def test_scene_file_of_the_bag_is_on_the_bags_timeline(watched_run):
     """run_live wrote <scenario>/scene.mcap (scene_from_bag): one scene per 10 states and the last, each at
     its state's log time in the bag, drawing that state."""
-    _received, bag, _output = watched_run
+    bag = watched_run.bag
     with open(bag_files(bag)[0], "rb") as stream:
         state_times = [m.log_time for _s, c, m in make_reader(stream).iter_messages(topics=[STATE])]
     with open(bag.parent / "scene.mcap", "rb") as stream:
@@ -219,7 +243,7 @@ def test_scene_file_of_the_bag_is_on_the_bags_timeline(watched_run):
 
 
 def test_layout_paths_resolve_in_the_bag(watched_run):
-    _received, bag, _output = watched_run
+    bag = watched_run.bag
     messages = read_bag(bag)
     for title, series in PLOTS.items():
         for path, _label, _style, _color in series:

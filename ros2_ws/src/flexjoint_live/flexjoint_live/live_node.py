@@ -3,7 +3,8 @@
     live_node --ros-args --params-file config/ideal.yaml -p port:=8765
 
 Serves on ws://<host>:<port> (default 127.0.0.1:8765; open it in Foxglove as a "Foxglove WebSocket"
-connection, with the layout foxglove/flexjoint.json). Channels:
+connection, with the layout foxglove/flexjoint.json) the Foxglove WebSocket protocol v1, as `foxglove.sdk.v1`
+(foxglove-sdk's name) or `foxglove.websocket.v1` (flexjoint_live.live_server). Channels:
 
 - every topic of the demo (flexjoint_live.project.FORWARDED_TOPICS) as it is published: subscribed raw
   (rclpy ``raw=True``), the CDR bytes forwarded as they arrive (message encoding ``cdr``, schema encoding
@@ -31,7 +32,7 @@ from typing import Any
 import foxglove
 import rclpy
 from foxglove.channels import SceneUpdateChannel
-from foxglove.websocket import ChannelView, Client, WebSocketServer
+from foxglove.websocket import ChannelView, Client
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -42,9 +43,10 @@ from flexjoint_core import assembly, parameters
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.parameters import ParamSpec
 from flexjoint_live import project
+from flexjoint_live.live_server import LiveServer, start_live_server
 from flexjoint_live.scene import SceneBuilder, SceneStyle
 
-__all__ = ["NODE_NAME", "SCENE_TOPIC", "LIVE_NODE", "LiveNode", "ros2msg_schema", "start_live_server", "main"]
+__all__ = ["NODE_NAME", "SCENE_TOPIC", "LIVE_NODE", "LiveNode", "ros2msg_schema", "main"]
 
 NODE_NAME = "flexjoint_live"
 SCENE_TOPIC = "/flexjoint/scene"
@@ -92,18 +94,6 @@ class _SubscriptionLog:
             self._logger.info(f"client {client.id} unsubscribed: {channel.topic}")
 
 
-def start_live_server(host: str, port: int, *, backlog: int, listener: Any = None) -> WebSocketServer:
-    """Start the Foxglove WebSocket server, or raise ConfigError naming `port` (in use) or `host`."""
-    try:
-        return foxglove.start_server(name=NODE_NAME, host=host, port=port, server_listener=listener,
-                                     message_backlog_size=backlog)
-    except (RuntimeError, OverflowError) as exc:
-        reason = str(exc).removeprefix("FoxgloveError: ")
-        if "lookup address" in reason:
-            raise ConfigError("host", host, f"an address of this machine ({reason})") from None
-        raise ConfigError("port", port, f"a free TCP port on {host} (0: any free port) ({reason})") from None
-
-
 class LiveNode(Node):
     """Forwards the demo's topics to a Foxglove WebSocket server and draws the 3D scene.
 
@@ -112,7 +102,7 @@ class LiveNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.server: WebSocketServer | None = None
+        self.server: LiveServer | None = None
         try:
             self._configure()
         except BaseException:
@@ -130,7 +120,7 @@ class LiveNode(Node):
         self.scenes = 0
 
         self._listener = _SubscriptionLog(self)
-        self.server = start_live_server(p["host"], p["port"], backlog=p["message_backlog"],
+        self.server = start_live_server(p["host"], p["port"], name=NODE_NAME, backlog=p["message_backlog"],
                                         listener=self._listener)
         self._scene_channel = SceneUpdateChannel(SCENE_TOPIC)
         self._forwarding = []
@@ -142,10 +132,10 @@ class LiveNode(Node):
             )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._scene_timer = self.create_timer(1.0 / p["scene_rate_hz"], self._draw_scene, clock=steady)
-        self.url = f"ws://{p['host']}:{self.server.port}"
+        self.url = self.server.url
         self.get_logger().info(
-            f"serving {self.url} ({len(project.FORWARDED_TOPICS)} topics and {SCENE_TOPIC}); open it in "
-            f"Foxglove: {self.server.app_url()}"
+            f"serving {self.url} ({len(project.FORWARDED_TOPICS)} topics and {SCENE_TOPIC}; subprotocol "
+            "foxglove.sdk.v1 or foxglove.websocket.v1): open it in Foxglove as a Foxglove WebSocket"
         )
 
     @staticmethod
