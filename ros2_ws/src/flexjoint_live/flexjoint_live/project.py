@@ -2,7 +2,8 @@
 
 The topics the live view forwards, with their message types (the names are flexjoint_controller.topics'), the
 ``ros2msg`` schema text of a type (flexjoint_tools.msg_definitions, byte for byte what the bags hold), a
-recorded run's arrays (flexjoint_tools.run_data, for the README's picture), the
+recorded run's arrays (flexjoint_tools.run_data, for the README's picture), raw bag reading
+(flexjoint_tools.bag_reader), ROS domain leases (flexjoint_tools.ros_domain), the
 message conversions and the node-parameter helpers of the nodes, and the core's builders.
 """
 
@@ -24,12 +25,17 @@ from flexjoint_msgs.msg import (
     HybridTrajectory,
     TorqueCommand,
 )
+from flexjoint_tools.bag_reader import bag_files, iter_raw_messages
 from flexjoint_tools.msg_definitions import full_message_definition
+from flexjoint_tools.ros_domain import lease_domains
 from flexjoint_tools.run_data import load_run
 
 __all__ = [
     "FORWARDED_TOPICS",
     "FlexJointState",
+    "bag_files",
+    "iter_raw_messages",
+    "lease_domains",
     "HybridTrajectory",
     "declare_and_validate",
     "exit_on_config_error",

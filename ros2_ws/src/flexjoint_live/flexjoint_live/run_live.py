@@ -27,7 +27,7 @@ import threading
 import time
 from pathlib import Path
 
-from flexjoint_tools.ros_domain import lease_domains
+from flexjoint_live.project import lease_domains
 
 __all__ = ["LiveProcess", "main"]
 

@@ -27,7 +27,6 @@ from flexjoint_core.exceptions import ConfigError
 from flexjoint_live import project
 from flexjoint_live.live_node import SCENE_TOPIC
 from flexjoint_live.scene import SceneBuilder
-from flexjoint_tools.bag_reader import bag_files, iter_raw_messages
 
 __all__ = ["bag_parameters_text", "scene_params", "write_scene_mcap", "main"]
 
@@ -59,8 +58,8 @@ def write_scene_mcap(bag_dir: Path, params: dict, out: Path, *, every: int = 10)
     constraint, task = assembly.build_surface(params, robot, assembly.initial_pose(params, robot))
     builder = SceneBuilder(robot, constraint, task)
     states: list[tuple[int, bytes]] = []
-    for path in bag_files(bag_dir):
-        for topic, log_time, _publish_time, data in iter_raw_messages(path):
+    for path in project.bag_files(bag_dir):
+        for topic, log_time, _publish_time, data in project.iter_raw_messages(path):
             if topic == project.topics.TRAJECTORY:
                 msg = deserialize_message(data, project.HybridTrajectory)
                 builder.set_trajectory(project.trajectory_from_msg(msg))
