@@ -34,12 +34,15 @@ ALLOWED = {
     "flexjoint_bench": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs", "flexjoint_bag",
                         "flexjoint_analysis", *NODE_PACKAGES},
     "flexjoint_tools": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs"},
+    # the live view: ROS glue, the core's models, and the bags' message definitions and readers
+    "flexjoint_live": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs", "flexjoint_tools", "flexjoint_bag",
+                       "flexjoint_analysis"},
 }
 # Python module -> the package.xml key that provides it (rosdep keys); ROS packages map to themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "pinocchio": "pinocchio", "eigenpy": "eigenpy"}
 # no rosdep key (from pip): named in a package.xml comment instead
-PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco"}
+PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco", "foxglove", "websockets"}
 
 
 def _python_packages() -> list[Path]:

@@ -38,5 +38,14 @@ PLANT_NODE = (
         lo_open=True,
         hi=3600.0,
     ),
+    ParamSpec(
+        "lockstep_pace",
+        0.0,
+        "lockstep: simulated seconds per second of wall time, e.g. 1 real time, 0.1 ten times slower "
+        "(sample k is published no earlier than k h / pace after sample 0, for a live view); 0: as fast as "
+        "the loop runs",
+        lo=0.0,
+        hi=1000.0,
+    ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
