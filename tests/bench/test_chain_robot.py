@@ -12,7 +12,13 @@ from flexjoint_core.chain_robot import (
 )
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.robot_model import paper_3r
-from flexjoint_core.surfaces import JointCoordinatesTask, MapTerms, PlaneCoordinatesTask, StackedTask
+from flexjoint_core.surfaces import (
+    AffinePointMap,
+    JointCoordinatesTask,
+    MapTerms,
+    PlaneCoordinatesTask,
+    StackedTask,
+)
 from flexjoint_tools.bench_core import Recording, replay_controller, run_chain
 
 
@@ -67,7 +73,7 @@ def test_stacked_task_equals_its_parts_evaluated_alone(tmp_path):
     plane = PlaneCoordinatesTask([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     joints = JointCoordinatesTask(range(3, 7), 7)
     stacked = StackedTask([plane, joints])
-    assert stacked.dim == 6 and not hasattr(stacked, "affine")
+    assert stacked.dim == 6 and not isinstance(stacked, AffinePointMap)  # the controller takes evaluate()
     out = MapTerms.zeros(6, 7)
     assert stacked.evaluate(kin, 0.0, out) is out
     a, b = plane.evaluate(kin, 0.0), joints.evaluate(kin, 0.0)

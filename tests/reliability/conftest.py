@@ -26,6 +26,8 @@ from rclpy.executors import SingleThreadedExecutor
 
 from flexjoint_controller import conversions, topics
 from flexjoint_core.assembly import build_plant
+from flexjoint_core.plant import PlantState
+from flexjoint_core.sampled_plant import Eq30Plant
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 
@@ -62,9 +64,9 @@ def diag_values(status) -> dict[str, str]:
 
 
 class CoreLoop:
-    """Stands in for the plant node: the core plant (`build_plant`, as simulate() builds it) publishes its
-    state and contact wrench of sample k and steps with the torque that answers k. Crafted messages can be
-    published in between with `publish_state` / `publish_wrench`.
+    """Stands in for the plant node: the core plant (`build_plant` in an `Eq30Plant`, the SampledPlant
+    simulate() runs) publishes its state and contact wrench of sample k and holds the torque that answers k.
+    Crafted messages can be published in between with `publish_state` / `publish_wrench`.
 
     Collects every TorqueCommand (answers by step, holding commands separately) and every /diagnostics
     status of the controller.
@@ -74,7 +76,8 @@ class CoreLoop:
         params = load_params(scenario, overrides)
         self.params = params
         setup = build_plant(params["flexjoint_plant"])
-        self.plant, self.state, self.robot = setup.plant, setup.state0, setup.robot
+        self.plant = Eq30Plant(setup.plant, setup.state0)
+        self.robot = setup.robot
         self.normal = np.array(setup.constraint.normal, dtype=float)
         self.h = params["flexjoint_plant"]["h_s"]
         self.k = 0
@@ -102,8 +105,13 @@ class CoreLoop:
     def wait_matched(self, timeout_s: float = 5.0) -> None:
         assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s)
 
+    @property
+    def state(self) -> PlantState:
+        """The plant's state at the current sample k."""
+        return self.plant.state
+
     def lam(self) -> np.ndarray:
-        return self.plant.contact_force(self.state)
+        return self.plant.contact_force()
 
     def state_msg(self, k: int | None = None, **replace) -> FlexJointState:
         """The FlexJointState of the current plant state, as sample k (default: the current one); fields
@@ -141,7 +149,7 @@ class CoreLoop:
 
     def advance(self, torque: np.ndarray) -> None:
         """Hold `torque` over one period: the next plant state, sample k + 1."""
-        self.state = self.plant.step(self.state, np.asarray(torque, dtype=float))
+        self.plant.hold(np.asarray(torque, dtype=float))
         self.k += 1
 
     def step(self, publish: bool = True) -> np.ndarray:

@@ -325,7 +325,9 @@ class ControllerNode(Node):
             try:
                 if self._reset_reason is not None:
                     restarted = self._restart(k, theta, theta_dot, psi, psi_dot, lam)
+                t0_s = time.perf_counter()  # timed from outside: step() carries no instrumentation
                 result = self.controller.step(k, k * self._h, theta, theta_dot, psi, psi_dot, lam)
+                result.compute_time_s = time.perf_counter() - t0_s
                 if not np.all(np.isfinite(result.torque)):
                     raise ValueError(f"non-finite torque {result.torque.tolist()} at step {k}")
             except (ConvergenceError, ValueError, ConfigError) as exc:

@@ -1,1 +1,67 @@
-"""ROS-free numerical core of flexjoint (flexible-joint constrained robot dynamics and control)."""
+"""ROS-free numerical core of flexjoint: constrained flexible-joint robot dynamics and their control.
+
+The public API is what `__all__` lists; the controller step is `ImplicitInverseDynamicsController.step`
+(controller.py), the closed loop `run_closed_loop` (closed_loop.py). Modules not re-exported here
+(assembly, parameters, chain_robot, command_generator, contact, cli) are used by name.
+"""
+
+from .closed_loop import StepController, run_closed_loop
+from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController, StepResult
+from .exceptions import ConfigError, ConvergenceError
+from .gains import Gains
+from .plant import FlexJointPlant, PlantState, static_equilibrium
+from .robot_model import PointKinematics, RobotModel, load_robot, paper_3r
+from .run_result import RunResult
+from .sampled_plant import Eq30Plant, SampledPlant
+from .simulation import load_params, scenario_names, scenario_path, simulate
+from .surfaces import (
+    AffinePointMap,
+    ConstraintModel,
+    JointCoordinatesTask,
+    MapTerms,
+    PlaneConstraint,
+    PlaneCoordinatesTask,
+    SphereConstraint,
+    StackedTask,
+    TaskModel,
+    paper_plane_task,
+)
+from .trajectory import HybridTrajectory, paper_trajectory
+
+__all__ = [
+    "AffinePointMap",
+    "ConfigError",
+    "ConstraintModel",
+    "ControllerConfig",
+    "ConvergenceError",
+    "Eq30Plant",
+    "FlexJointPlant",
+    "ForceSource",
+    "Gains",
+    "HybridTrajectory",
+    "ImplicitInverseDynamicsController",
+    "JointCoordinatesTask",
+    "MapTerms",
+    "PlaneConstraint",
+    "PlaneCoordinatesTask",
+    "PlantState",
+    "PointKinematics",
+    "RobotModel",
+    "RunResult",
+    "SampledPlant",
+    "SphereConstraint",
+    "StackedTask",
+    "StepController",
+    "StepResult",
+    "TaskModel",
+    "load_params",
+    "load_robot",
+    "paper_3r",
+    "paper_plane_task",
+    "paper_trajectory",
+    "run_closed_loop",
+    "scenario_names",
+    "scenario_path",
+    "simulate",
+    "static_equilibrium",
+]

@@ -18,8 +18,7 @@ theta'_{k+1}, t_{k+1}, which is why step 5 iterates.
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
 
 import eigenpy
@@ -30,7 +29,7 @@ from .contact import contact_force
 from .exceptions import ConfigError, ConvergenceError
 from .gains import Gains
 from .robot_model import RobotModel
-from .surfaces import ConstraintModel, MapTerms, TaskModel
+from .surfaces import AffinePointMap, ConstraintModel, MapTerms, TaskModel
 from .trajectory import HybridTrajectory
 
 
@@ -100,8 +99,7 @@ class StepResult:
     iterations: int
     residual: float  # last |theta'^(i+1) - theta'^(i)| [rad/s]
     saturated: bool = False
-    compute_time_s: float = 0.0
-    timings_s: dict[str, float] = field(default_factory=dict)
+    compute_time_s: float = 0.0  # wall time of the step [s], filled by the caller that times it (not step())
 
 
 class ImplicitInverseDynamicsController:
@@ -163,8 +161,8 @@ class ImplicitInverseDynamicsController:
         self._z_rows = np.zeros(n)  # [0; z_{k+1}]
         self._lu = eigenpy.PartialPivLU(np.eye(n))  # small dense solves: ~10x cheaper than numpy.linalg.solve
         # surfaces affine in the end point (planes): R = W J and R' = W J' per iterate, W fixed
-        self._W = None
-        if hasattr(constraint, "affine") and hasattr(task, "affine"):
+        self._W: np.ndarray | None = None
+        if isinstance(constraint, AffinePointMap) and isinstance(task, AffinePointMap):
             self._W = np.ascontiguousarray(np.vstack([constraint.affine(0.0)[0], task.affine(0.0)[0]]))
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
@@ -272,7 +270,6 @@ class ImplicitInverseDynamicsController:
         """
         if not self._reset_done:
             raise RuntimeError("reset() must be called before step()")
-        wall0 = time.perf_counter()
         cfg, model = self.config, self.model
         h, m = cfg.h_s, self.m
         src = cfg.force_source
@@ -291,7 +288,6 @@ class ImplicitInverseDynamicsController:
         y_dot_k = y.jac @ theta_dot + y.rate
         M = model.mass_matrix(theta)
         Q = model.nonlinear_effects(theta, theta_dot)
-        t1 = time.perf_counter()
 
         # 2. consistent rotor positions, eqs (24)-(26), with the previous commands z_k, Gamma_k
         z_k = self._z_gen.u
@@ -313,7 +309,6 @@ class ImplicitInverseDynamicsController:
             psi_used = psi if src is ForceSource.ROTOR_ENCODER else psi_k
             f = -(Q + spring_damping + self._K * (theta - psi_used))
             lam_k = contact_force(M, g.jac, f, bias_g)
-        t2 = time.perf_counter()
 
         # 4. command generators, eqs (21), (23)
         yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
@@ -327,7 +322,6 @@ class ImplicitInverseDynamicsController:
         lam_rate = ld[1] if self._lam_prev is None else (lam_k - self._lam_prev) / h
         self._lam_prev = lam_k
         gamma_next = self._g_gen.step(t_s, ld, e_f, ld[1] - lam_rate).copy()
-        t3 = time.perf_counter()
 
         # 5. functional iteration of eq (29) for theta'_{k+1}
         t_next = t_s + h
@@ -361,7 +355,6 @@ class ImplicitInverseDynamicsController:
             )
         self.iteration_counts[iterations] = self.iteration_counts.get(iterations, 0) + 1
         self._increment_prev = v - theta_dot
-        t4 = time.perf_counter()
 
         # 6. rotor rates, eq (27), with M, Q at theta_k + h theta'_{k+1}
         theta_next = theta + h * v
@@ -383,7 +376,6 @@ class ImplicitInverseDynamicsController:
             clipped = np.clip(torque, -self._limit, self._limit)
             saturated = bool(np.any(clipped != torque))
             torque = clipped
-        t5 = time.perf_counter()
         return StepResult(
             torque=torque,
             y=y_k,
@@ -399,12 +391,4 @@ class ImplicitInverseDynamicsController:
             iterations=iterations,
             residual=residual,
             saturated=saturated,
-            compute_time_s=t5 - wall0,
-            timings_s={
-                "dynamics": t1 - wall0,
-                "consistency_and_force": t2 - t1,
-                "command_generators": t3 - t2,
-                "iteration": t4 - t3,
-                "rotor_and_torque": t5 - t4,
-            },
         )

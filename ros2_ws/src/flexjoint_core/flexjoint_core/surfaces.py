@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from .robot_model import PointKinematics, RobotModel
 
 __all__ = [
+    "AffinePointMap",
     "ConstraintModel",
     "JointCoordinatesTask",
     "MapTerms",
@@ -66,6 +67,7 @@ class MapTerms:
         return cls.zeros(rows, n)
 
 
+@runtime_checkable
 class ConstraintModel(Protocol):
     """Holonomic constraints g(x, t) = 0 of the end point (eq 3a); m rows."""
 
@@ -76,11 +78,13 @@ class ConstraintModel(Protocol):
         ...
 
 
+@runtime_checkable
 class AffinePointMap(Protocol):
-    """Optional: a map affine in the end point, c = W x + c(t), e.g. a plane or plane coordinates.
+    """Optional interface: a map affine in the end point, c = W x + c(t), e.g. a plane or plane coordinates.
 
     A controller may then form E, P = W J and their rates with one product per iterate instead of calling
-    evaluate(); constraints and tasks without `affine` go through evaluate().
+    evaluate(). Maps declare it by subclassing (PlaneConstraint, PlaneCoordinatesTask); the controller takes
+    the fast path when both its constraint and its task are instances of it, and evaluate() otherwise.
     """
 
     def affine(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -88,6 +92,7 @@ class AffinePointMap(Protocol):
         ...
 
 
+@runtime_checkable
 class TaskModel(Protocol):
     """Independent end-point coordinates along the surface y = h(x, t) (eq 5a); dim = n - m rows."""
 
@@ -127,7 +132,7 @@ def _ensure(out: MapTerms | None, rows: int, n: int) -> MapTerms:
     return out
 
 
-class PlaneConstraint:
+class PlaneConstraint(ConstraintModel, AffinePointMap):
     """Plane n . x = offset + offset_rate t through which the end point must move (m = 1).
 
     g = n . x - (offset_m + offset_rate_m_s t);  E = n^T J;  G = -offset_rate;  E_dot = n^T J_dot;  G_dot = 0.
@@ -166,7 +171,7 @@ class PlaneConstraint:
         return self.normal[None, :], np.array([c]), np.array([-self.offset_rate_m_s]), np.zeros(1)
 
 
-class SphereConstraint:
+class SphereConstraint(ConstraintModel):
     """Sphere |x - c| = radius on which the end point must stay (m = 1).
 
     g = |x - c| - R;  with rho = |x - c| and u = (x - c) / rho:  E = u^T J;  G = 0;
@@ -204,7 +209,7 @@ class SphereConstraint:
         return out
 
 
-class PlaneCoordinatesTask:
+class PlaneCoordinatesTask(TaskModel, AffinePointMap):
     """Task coordinates y = basis^T x: the end point's coordinates along orthonormal world directions.
 
     P = basis^T J;  H = 0;  P_dot = basis^T J_dot;  H_dot = 0.
@@ -269,14 +274,14 @@ def paper_plane_task(
     return constraint, task
 
 
-class JointCoordinatesTask:
+class JointCoordinatesTask(TaskModel):
     """Task coordinates that are joint angles: y = (theta_i for i in indices), e.g. redundant joints.
 
     P = unit rows (P[r, indices[r]] = 1);  H = 0;  P_dot = 0;  H_dot = 0.
 
     The end point kinematics alone do not carry theta: `evaluate` needs a `kin` with a `theta` attribute (n,)
     [rad], as the kinematics of `chain_robot.ChainRobotModel.point_kinematics` have. Not affine in the end
-    point, so a controller calls evaluate() for it (no `affine`).
+    point: not an AffinePointMap, so a controller calls evaluate() for it.
 
     Args:
         indices: joint indices (0-based, unique, in [0, n_joints)), one per coordinate; may be empty.
@@ -318,11 +323,11 @@ class JointCoordinatesTask:
         return out
 
 
-class StackedTask:
+class StackedTask(TaskModel):
     """Tasks stacked row-wise: y = (y_1; y_2; ...), dim the sum of theirs, rows in the given order.
 
-    Each sub-task fills its rows of `out` in place (views). It has no `affine`, even when every sub-task
-    has one: a controller goes through evaluate() for it.
+    Each sub-task fills its rows of `out` in place (views). It is not an AffinePointMap, even when every
+    sub-task is one: a controller goes through evaluate() for it.
 
     Args:
         tasks: a non-empty sequence of TaskModel (each with `dim` and `evaluate`).
@@ -330,7 +335,7 @@ class StackedTask:
 
     def __init__(self, tasks) -> None:
         tasks = tuple(tasks)
-        if not tasks or any(not hasattr(t, "evaluate") or not hasattr(t, "dim") for t in tasks):
+        if not tasks or any(not isinstance(t, TaskModel) for t in tasks):
             raise ConfigError("tasks", tasks, "a non-empty sequence of tasks (with dim and evaluate)")
         self.tasks = tasks
         self.dim = int(sum(int(t.dim) for t in tasks))

@@ -4,7 +4,7 @@ time and the recorder, measured in one run on this machine; writes results/bench
     python -m flexjoint_tools.bench
 
 Sections (in this order; each prints its table when done):
-  core      the controller step over the recorded ideal scenario at h = 1 ms (median, p99, parts, iterations),
+  core      the controller step over the recorded ideal scenario at h = 1 ms (median, p99, iterations),
             with the paper's start of eq (29), with warm_start, and with the garbage collector off;
             the plant step at the scenario's substeps; the cost of the step's building blocks
   profile   pyinstrument profile of the controller step: where the time goes
@@ -158,11 +158,9 @@ def section_core(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> Non
         ("warm_start", ctrl["warm_start"]),
         ("paper start, gc off", no_gc),
     ):
-        p = r["parts_us_median"]
         rows.append(
             [label, r["step_us"]["median"], r["step_us"]["p99"], r["step_us"]["max"]]
-            + [p[k] for k in bench_core.PARTS]
-            + [r["iterations_mean"], r["iterations_max"]]
+            + [r["iterations_mean"], r["iterations_max"], r["us_per_iterate"]]
         )
     log(
         format_table(
@@ -171,20 +169,17 @@ def section_core(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> Non
                 "median us",
                 "p99 us",
                 "max us",
-                "dynamics",
-                "consist+force",
-                "cmd gen",
-                "iteration",
-                "rotor+torque",
                 "iters mean",
                 "iters max",
+                "us/iterate",
             ],
             rows,
         )
     )
     log(
         f"iterations of eq (29), paper start: {base['iteration_histogram']}; warm start: "
-        f"{ctrl['warm_start']['iteration_histogram']}; one iterate ~{base['us_per_iterate_median']:.1f} us"
+        f"{ctrl['warm_start']['iteration_histogram']}; one iterate ~{base['us_per_iterate']:.1f} us "
+        "(slope of the step time over its iteration count)"
     )
     log(
         f"replayed torques equal the run's within {base['max_torque_deviation_from_run_nm']:.1e} N m "
@@ -239,7 +234,6 @@ def section_scaling(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> 
     rows = []
     for r in sc["rows"]:
         c = r["check"]
-        p = r.get("parts_us_median", {})
         rows.append(
             [
                 r["n_joints"],
@@ -250,9 +244,8 @@ def section_scaling(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> 
                 c["max_force_error_after_0p1s_n"],
                 r.get("controller_step_us_median"),
                 r.get("controller_step_us_p99"),
-                p.get("dynamics"),
-                p.get("iteration"),
                 r.get("iterations_mean"),
+                r.get("us_per_iterate"),
             ]
         )
     log(
@@ -266,9 +259,8 @@ def section_scaling(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> 
                 "max |e_f| N (t>0.1s)",
                 "median us",
                 "p99 us",
-                "dynamics",
-                "iteration",
                 "iters",
+                "us/iterate",
             ],
             rows,
         )
@@ -276,8 +268,7 @@ def section_scaling(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> 
     fit = sc["fit"]
     if fit:
         log(
-            f"log-log fit: step ~ {fit['prefactor_us']:.0f} us * n^{fit['exponent']:.2f}; per part: "
-            + ", ".join(f"{k} n^{v:.2f}" for k, v in fit["part_exponents"].items())
+            f"log-log fit: step ~ {fit['prefactor_us']:.0f} us * n^{fit['exponent']:.2f}"
         )
     if "controller_step_us_median" in out:
         n3 = next((r for r in sc["rows"] if r["n_joints"] == 3 and "controller_step_us_median" in r), None)
@@ -520,13 +511,10 @@ def findings(out: dict[str, Any]) -> list[str]:
             f"per-call overhead of the equivalent of ~{(step - pin_us) / one_op:.0f} small numpy operations "
             "on 2- and 3-element arrays"
         )
-        parts = ctrl["parts_us_median"]
-        top = sorted(parts.items(), key=lambda kv: -kv[1])
         f.append(
-            "Parts of the step (median us): "
-            + ", ".join(f"{k} {v:.0f}" for k, v in top)
-            + f"; eq (29) takes {ctrl['iterations_mean']:.2f} iterates on average at "
-            f"~{ctrl['us_per_iterate_median']:.0f} us each"
+            f"eq (29) takes {ctrl['iterations_mean']:.2f} iterates on average at "
+            f"~{ctrl['us_per_iterate']:.0f} us each (slope of the step time over the iteration count; "
+            "the profile section splits the rest)"
         )
         warm = out["controller"].get("warm_start")
         if warm:

@@ -3,8 +3,9 @@ and a profile of the controller step. No ROS.
 
 Method. The states of an in-process closed-loop run (`flexjoint_core.simulation.simulate`, or the same loop
 for a chain) are recorded first; a fresh controller is then reset at the recorded initial state and stepped
-through the recorded states, one `perf_counter` pair around each `step` call (the step's own
-`StepResult.timings_s` give its parts). Replaying the same inputs makes the controller follow the same path
+through the recorded states, one `perf_counter` pair around each `step` call (the step itself carries no
+timers; the cost of one iterate of eq (29) is the slope of the step time over its iteration count).
+Replaying the same inputs makes the controller follow the same path
 (its torques equal the recorded ones), so the cost is that of the real run without the plant in between.
 Each replay pass is repeated; samples of all passes are pooled.
 """
@@ -23,14 +24,14 @@ import numpy as np
 
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
 from flexjoint_core.chain_robot import ChainSpec, chain_setup
+from flexjoint_core.closed_loop import StepController, run_closed_loop
 from flexjoint_core.controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
-from flexjoint_core.exceptions import ConvergenceError
 from flexjoint_core.gains import Gains
 from flexjoint_core.plant import FlexJointPlant, PlantState, static_equilibrium
-from flexjoint_core.simulation import SimulationResult, load_params, simulate
+from flexjoint_core.run_result import RunResult
+from flexjoint_core.sampled_plant import Eq30Plant
+from flexjoint_core.simulation import load_params, simulate
 from flexjoint_tools.bench_stats import histogram, loglog_fit, summarize_us
-
-PARTS = ("dynamics", "consistency_and_force", "command_generators", "iteration", "rotor_and_torque")
 
 
 @dataclass
@@ -46,7 +47,7 @@ class Recording:
     torque: np.ndarray
 
     @classmethod
-    def from_simulation(cls, r: SimulationResult) -> Recording:
+    def from_run(cls, r: RunResult) -> Recording:
         return cls(r.meta["h_s"], r.theta, r.theta_dot, r.psi, r.psi_dot, r.contact_force, r.torque)
 
     @property
@@ -54,12 +55,28 @@ class Recording:
         return len(self.theta)
 
 
+def iterate_cost_us(times_s: Sequence[float], iterations: Sequence[int]) -> float:
+    """Cost of one iterate of eq (29) [us], from outside the step: the slope of the median step time of each
+    iteration count over the count (medians: robust to the machine's outliers; counts seen at least 10
+    times). NaN when fewer than two counts qualify."""
+    it = np.asarray(iterations)
+    t = np.asarray(times_s, dtype=float)
+    counts, medians = [], []
+    for c in np.unique(it):
+        sel = t[it == c]
+        if len(sel) >= 10:
+            counts.append(float(c))
+            medians.append(float(np.median(sel)))
+    if len(counts) < 2:
+        return math.nan
+    return float(np.polyfit(counts, medians, 1)[0] * 1e6)
+
+
 def replay_controller(
-    make_controller: Callable[[], ImplicitInverseDynamicsController], rec: Recording, repeats: int
+    make_controller: Callable[[], StepController], rec: Recording, repeats: int
 ) -> dict[str, Any]:
-    """Step fresh controllers through the recorded states `repeats` times; per-step wall times and parts."""
+    """Step fresh controllers through the recorded states `repeats` times; per-step wall times."""
     times: list[float] = []
-    parts: dict[str, list[float]] = {p: [] for p in PARTS}
     iterations: list[int] = []
     torque_dev = 0.0
     h = rec.h_s
@@ -73,27 +90,23 @@ def replay_controller(
                 k, k * h, rec.theta[k], rec.theta_dot[k], rec.psi[k], rec.psi_dot[k], rec.contact_force[k]
             )
             times.append(perf() - t0)
-            for p in PARTS:
-                parts[p].append(res.timings_s[p])
             iterations.append(res.iterations)
             torque_dev = max(torque_dev, float(np.max(np.abs(res.torque - rec.torque[k]))))
     it = np.asarray(iterations)
     return {
         "step_us": summarize_us(times),
-        "parts_us_median": {p: summarize_us(v)["median"] for p, v in parts.items()},
-        "parts_us_p99": {p: summarize_us(v)["p99"] for p, v in parts.items()},
         "iterations_mean": float(it.mean()),
         "iterations_max": int(it.max()),
         "iteration_histogram": histogram(it[: rec.steps]),
-        "us_per_iterate_median": summarize_us(parts["iteration"])["median"] / float(np.median(it)),
+        "us_per_iterate": iterate_cost_us(times, iterations),
         "max_torque_deviation_from_run_nm": torque_dev,
         "samples": len(times),
     }
 
 
-def ideal_recording(scenario: str = "ideal") -> tuple[Recording, SimulationResult]:
+def ideal_recording(scenario: str = "ideal") -> tuple[Recording, RunResult]:
     r = simulate(scenario)
-    return Recording.from_simulation(r), r
+    return Recording.from_run(r), r
 
 
 def bench_controller(scenario: str, rec: Recording, repeats: int) -> dict[str, Any]:
@@ -156,64 +169,29 @@ def run_chain(n: int, directory: str | Path, *, duration_s: float, h_s: float = 
     plant = FlexJointPlant(plant_setup.robot, plant_setup.constraint, h_s=h_s, substeps=substeps)
     controller = chain_controller(setup, h_s)
     steps = int(round(duration_s / h_s)) + 1
-    state = static_equilibrium(plant_setup.robot, setup.theta0)
-    cols = {k: np.zeros((steps, n)) for k in ("theta", "theta_dot", "psi", "psi_dot", "torque")}
-    lam_hist = np.zeros((steps, 1))
-    y_err = np.zeros((steps, n - 1))
-    lam_err = np.zeros(steps)
-    drift = np.zeros(steps)
-    lam = plant.contact_force(state)
-    controller.reset(0.0, state.theta, state.theta_dot, lam)
-    failure = ""
-    done = 0
-    for k in range(steps):
-        lam = plant.contact_force(state)
-        try:
-            res = controller.step(k, k * h_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam)
-        except (ConvergenceError, ValueError, np.linalg.LinAlgError) as exc:
-            failure = f"step {k}: {exc}"
-            break
-        for key, v in (
-            ("theta", state.theta),
-            ("theta_dot", state.theta_dot),
-            ("psi", state.psi),
-            ("psi_dot", state.psi_dot),
-            ("torque", res.torque),
-        ):
-            cols[key][k] = v
-        lam_hist[k] = lam
-        y_err[k] = res.y_desired - res.y
-        lam_err[k] = float(res.lambda_desired[0] - lam[0])
-        drift[k] = plant.constraint_violation(state)
-        done = k + 1
-        if k + 1 < steps:
-            state = plant.step(state, res.torque)
-            if not np.all(np.isfinite(state.theta)):
-                failure = f"non-finite plant state after step {k}"
-                break
-    rec = Recording(
-        h_s,
-        *(cols[k][:done] for k in ("theta", "theta_dot", "psi", "psi_dot")),
-        lam_hist[:done],
-        cols["torque"][:done],
-    )
+    state0 = static_equilibrium(plant_setup.robot, setup.theta0)
+    run = run_closed_loop(Eq30Plant(plant, state0), controller, steps)
+    done = run.samples
+    failure = "" if run.status == "ok" else f"step {run.failure_step}: {run.message}"
+    rec = Recording.from_run(run)
+    y_err = run.y_desired - run.y
+    lam_err = run.lambda_desired[:, 0] - run.contact_force[:, 0]
+    drift = run.constraint_violation_m if run.constraint_violation_m is not None else np.zeros(done)
     after_rise = int(round(0.1 / h_s))  # the force settles within ~0.1 s (beta = 600 rad/s)
     check = {
         "n_joints": n,
         "steps": done,
         "converged": not failure and done == steps,
         "failure": failure,
-        "max_plane_error_mm": float(np.abs(y_err[:done, :2]).max() * 1e3) if done else math.nan,
-        "max_joint_coordinate_error_mrad": float(np.abs(y_err[:done, 2:]).max() * 1e3)
-        if done and n > 3
-        else 0.0,
-        "max_force_error_n": float(np.abs(lam_err[:done]).max()) if done else math.nan,
-        "max_force_error_after_0p1s_n": float(np.abs(lam_err[after_rise:done]).max())
+        "max_plane_error_mm": float(np.abs(y_err[:, :2]).max() * 1e3) if done else math.nan,
+        "max_joint_coordinate_error_mrad": float(np.abs(y_err[:, 2:]).max() * 1e3) if done and n > 3 else 0.0,
+        "max_force_error_n": float(np.abs(lam_err).max()) if done else math.nan,
+        "max_force_error_after_0p1s_n": float(np.abs(lam_err[after_rise:]).max())
         if done > after_rise
         else math.nan,
-        "max_constraint_violation_mm": float(drift[:done].max() * 1e3) if done else math.nan,
-        "max_abs_torque_nm": float(np.abs(cols["torque"][:done]).max()) if done else math.nan,
-        "iterations_max": max((int(i) for i in controller.iteration_counts), default=0),
+        "max_constraint_violation_mm": float(drift.max() * 1e3) if done else math.nan,
+        "max_abs_torque_nm": float(np.abs(run.torque).max()) if done else math.nan,
+        "iterations_max": max(run.meta["iteration_histogram"], default=0),
     }
     # tracking: plane coordinates within 1 mm, held joints within 1 mrad, the force within 1 N once risen
     check["tracks"] = bool(
@@ -239,9 +217,8 @@ def bench_scaling(
             row.update(
                 controller_step_us_median=res["step_us"]["median"],
                 controller_step_us_p99=res["step_us"]["p99"],
-                parts_us_median=res["parts_us_median"],
                 iterations_mean=res["iterations_mean"],
-                us_per_iterate_median=res["us_per_iterate_median"],
+                us_per_iterate=res["us_per_iterate"],
                 max_torque_deviation_from_run_nm=res["max_torque_deviation_from_run_nm"],
                 replay_wall_s=time.perf_counter() - t0,
             )
@@ -251,11 +228,6 @@ def bench_scaling(
     if len(ok) >= 2:
         p, c = loglog_fit([r["n_joints"] for r in ok], [r["controller_step_us_median"] for r in ok])
         fit = {"exponent": p, "prefactor_us": c}
-        # per-part exponents: which part grows fastest
-        fit["part_exponents"] = {
-            part: loglog_fit([r["n_joints"] for r in ok], [r["parts_us_median"][part] for r in ok])[0]
-            for part in PARTS
-        }
     return {"rows": rows, "fit": fit, "path": "evaluate() (StackedTask has no affine)"}
 
 

@@ -17,8 +17,8 @@ terms (the 3rd-order ITAE force set, whose recursion is stable only up to a smal
 error and once in the paper's Figs 7-9 setting (model_error_integral).
 
 The runs are in process (flexjoint_core.assembly builds the same plant and controller as the nodes; the
-loop is that of flexjoint_core.simulation.simulate, stopped at a failure so that the errors up to it are
-kept): the study needs some forty runs, which over ROS would take many minutes.
+loop is flexjoint_core.closed_loop.run_closed_loop, as in simulate, stopped at a failure so that the errors
+up to it are kept): the study needs some forty runs, which over ROS would take many minutes.
 
     python -m flexjoint_tools.sampling_study [--results results] [--jobs 2]
 
@@ -165,67 +165,38 @@ def run_case(
     divergence_n: float = DIVERGENCE_N,
     controller_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """One closed-loop run (the loop of flexjoint_core.simulation.simulate), stopped at the first failure.
+    """One closed-loop run (flexjoint_core.closed_loop, as simulate runs it), stopped at the first failure.
 
-    Returns a JSON-ready dict: status ok | convergence_error | diverged | non_finite, where and why it
-    failed, and the errors up to the end or the failure.
+    Returns a JSON-ready dict: status ok | convergence_error | diverged | non_finite | singular, where and
+    why it failed, and the errors up to the end or the failure.
     """
     from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
-    from flexjoint_core.exceptions import ConvergenceError
+    from flexjoint_core.closed_loop import run_closed_loop
+    from flexjoint_core.controller import StepResult
+    from flexjoint_core.sampled_plant import Eq30Plant
 
     params = _params(h_s, beta, force_source, duration_s, scenario, integral, controller_overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
     controller = build_controller(cp, build_trajectory(tp))
-    plant, state = setup.plant, setup.state0
     steps = int(round(pp["duration_s"] / h_s)) + 1
-    e = np.full(steps, np.nan)
-    ef = np.full(steps, np.nan)
-    iterations = np.zeros(steps, dtype=int)
-    torque_max = 0.0
-    status, message, k_fail = "ok", "", None
-    wall0 = time.perf_counter()
-    controller.reset(0.0, state.theta, state.theta_dot, plant.contact_force(state))
-    for k in range(steps):
-        lam = plant.contact_force(state)
-        try:
-            res = controller.step(k, k * h_s, state.theta, state.theta_dot, state.psi, state.psi_dot, lam)
-        except ConvergenceError as exc:
-            status, message, k_fail = "convergence_error", str(exc), k
-            break
-        except ValueError as exc:
-            status, message, k_fail = "non_finite", str(exc), k
-            break
-        e[k] = float(np.linalg.norm(res.y_desired - res.y))
-        ef[k] = float(np.linalg.norm(res.lambda_desired - lam))
-        iterations[k] = res.iterations
-        if not (np.all(np.isfinite(res.torque)) and math.isfinite(e[k]) and math.isfinite(ef[k])):
-            status, message, k_fail = "non_finite", f"non-finite value at step {k}", k
-            break
-        torque_max = max(torque_max, float(np.max(np.abs(res.torque))))
-        if e[k] > divergence_m:
-            status, message, k_fail = (
-                "diverged",
-                f"|y^d - y| = {e[k]:.3g} m > {divergence_m:g} m at step {k}",
-                k,
-            )
-            break
-        if ef[k] > divergence_n:
-            status, message = (
-                "diverged",
-                f"|lambda^d - lambda| = {ef[k]:.3g} N > {divergence_n:g} N at step {k}",
-            )
-            k_fail = k
-            break
-        if k + 1 < steps:
-            try:
-                state = plant.step(state, res.torque)
-            except ValueError as exc:
-                status, message, k_fail = "non_finite", str(exc), k
-                break
-    t = np.arange(steps) * h_s
+
+    def diverged(k: int, res: StepResult, lam: np.ndarray) -> str | None:
+        e = float(np.linalg.norm(res.y_desired - res.y))
+        if e > divergence_m:
+            return f"|y^d - y| = {e:.3g} m > {divergence_m:g} m at step {k}"
+        ef = float(np.linalg.norm(res.lambda_desired - lam))
+        if ef > divergence_n:
+            return f"|lambda^d - lambda| = {ef:.3g} N > {divergence_n:g} N at step {k}"
+        return None
+
+    run = run_closed_loop(Eq30Plant(setup.plant, setup.state0), controller, steps, stop=diverged)
+    e = np.array([float(np.linalg.norm(r)) for r in run.y_desired - run.y])
+    ef = np.array([float(np.linalg.norm(r)) for r in run.lambda_desired - run.contact_force])
     done = np.isfinite(e)
-    settled = done & (t >= SETTLED_FROM_S)
+    finite_torque = np.isfinite(run.torque).all(axis=1)
+    settled = done & (run.t >= SETTLED_FROM_S)
+    k_fail = run.failure_step
 
     def peak(x, mask):
         return float(np.max(x[mask])) if mask.any() else None
@@ -237,8 +208,8 @@ def run_case(
         "integral": integral,
         "scenario": scenario,
         "controller_overrides": dict(controller_overrides or {}),
-        "status": status,
-        "message": message,
+        "status": run.status,
+        "message": run.message,
         "failure_step": k_fail,
         "failure_time_s": None if k_fail is None else k_fail * h_s,
         "max_position_error_m": peak(e, settled),
@@ -247,10 +218,10 @@ def run_case(
         "max_force_error_all_n": peak(ef, done),
         "final_position_error_m": float(e[done][-1]) if done.any() else None,
         "final_force_error_n": float(ef[done][-1]) if done.any() else None,
-        "max_abs_torque_nm": torque_max,
-        "iterations_max": int(iterations.max()),
+        "max_abs_torque_nm": float(np.max(np.abs(run.torque[finite_torque]), initial=0.0)),
+        "iterations_max": int(run.iterations.max(initial=0)),
         "samples": int(done.sum()),
-        "wall_time_s": time.perf_counter() - wall0,
+        "wall_time_s": run.meta["wall_time_s"],
     }
 
 

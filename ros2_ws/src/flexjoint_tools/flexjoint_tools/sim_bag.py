@@ -51,7 +51,7 @@ def _stamp(header, t_ns: int) -> None:
 def write_simulation_bag(
     result, trajectory, bag_dir: str | Path, topics: Sequence[str] | None = None
 ) -> Path:
-    """Write `result` (a flexjoint_core SimulationResult) into a new bag folder `bag_dir`.
+    """Write `result` (a flexjoint_core RunResult) into a new bag folder `bag_dir`.
 
     Args:
         result: the in-process run; its row k is sample k.
@@ -142,7 +142,7 @@ def simulate_to_bag(
     duration_s: float | None = None,
     topics: Sequence[str] | None = None,
 ):
-    """Run `scenario` in process and write results_dir/<scenario>/bag; returns the SimulationResult."""
+    """Run `scenario` in process and write results_dir/<scenario>/bag; returns the RunResult."""
     from flexjoint_core.assembly import build_trajectory
     from flexjoint_core.simulation import load_params, simulate
 
