@@ -19,7 +19,7 @@ demo: setup
 	@bash scripts/run_demo.sh
 
 bench: setup
-	@$(ENV) && python -m flexjoint_tools.bench
+	@$(ENV) && python -m flexjoint_bench.bench
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log ros2_ws/.build-stamp results

@@ -8,7 +8,7 @@
 #   FLEXJOINT_DURATION_S      simulated time [s] (default: the scenario file's duration_s)
 #   FLEXJOINT_DOMAIN_BASE     scenario i runs on ROS_DOMAIN_ID = base + i; unset (the default): each scenario
 #                             leases a free id in 1..101 with flock on /tmp/flexjoint-ros-domains/<id>.lock (the
-#                             lock flexjoint_tools.ros_domain takes), so demos and test runs at once never share one
+#                             lock flexjoint_bag.ros_domain takes), so demos and test runs at once never share one
 #   FLEXJOINT_START_DELAY_S   the plant's start_delay_s (default 0.5), so that it has discovered every node
 #                             (the recorder too) before sample 0. With discovery on localhost, Fast DDS
 #                             connects a new participant to an older one only at the older one's next
@@ -19,7 +19,7 @@
 #   FLEXJOINT_DRAIN_S         after the plant exits, time for the recorder to write what it has queued
 #                             (default 1.0 s) before everything is stopped
 #   FLEXJOINT_GRACE_S         SIGINT -> SIGTERM -> SIGKILL escalation period (default 5 s)
-#   FLEXJOINT_REPORT          0: skip `python -m flexjoint_tools.report` at the end (run if the module exists)
+#   FLEXJOINT_REPORT          0: skip `python -m flexjoint_analysis.report` at the end (run if the module exists)
 # Each node is started as `ros2 run <pkg> <exe> --ros-args --params-file config/<scenario>.yaml ...` when
 # the ros2 CLI exists, else as the installed executable ros2_ws/install/<pkg>/lib/<pkg>/<exe> with the same
 # arguments. Parameters of a node's own section are overridden as `-p <node>:<name>:=<value>`: a plain
@@ -88,7 +88,7 @@ start_node() {
 alive() { kill -0 "$1" 2>/dev/null; }
 
 # lease_domain: set ROS_DOMAIN_ID to a free id, held by an flock on an fd of this shell until it exits
-# (flexjoint_tools.ros_domain: the same locks, the same 1..101 range, released ids cool down for 25 s)
+# (flexjoint_bag.ros_domain: the same locks, the same 1..101 range, released ids cool down for 25 s)
 lease_domain() {
   local dir="${FLEXJOINT_DOMAIN_LOCK_DIR:-/tmp/flexjoint-ros-domains}" start id i fd pass now mtime deadline
   mkdir -p "$dir" && chmod 1777 "$dir" 2>/dev/null || true
@@ -207,7 +207,7 @@ for scenario in "${scenarios[@]}"; do
   duration_args=()
   [ -n "$duration" ] && duration_args=(-p "flexjoint_plant:duration_s:=$duration" -p "flexjoint_trajectory:duration_s:=$duration")
 
-  start_node recorder flexjoint_tools recorder "$out/logs/recorder.log" "${ros_args[@]}" \
+  start_node recorder flexjoint_bag recorder "$out/logs/recorder.log" "${ros_args[@]}" \
     -p "output_dir:=$out/bag" -p "topics:=$topics_param" -p 'transient_local_topics:=["/flexjoint/trajectory"]'
   wait_for "[ -f '$out/bag.ready' ]" "recorder ready ($out/bag.ready)" recorder
   start_node trajectory flexjoint_controller trajectory_node "$out/logs/trajectory.log" "${ros_args[@]}" \
@@ -247,7 +247,7 @@ import re
 import sys
 from pathlib import Path
 
-from flexjoint_tools.bag_reader import topic_counts
+from flexjoint_bag.bag_reader import topic_counts
 
 root, scenarios = Path(sys.argv[1]), sys.argv[2:]
 short = {"/clock": "clock", "/flexjoint/state": "state", "/joint_states": "joints",
@@ -271,9 +271,9 @@ for s in scenarios:
 PY
 
 if [ "${FLEXJOINT_REPORT:-1}" != 0 ] \
-  && python -c "import importlib.util, sys; sys.exit(importlib.util.find_spec('flexjoint_tools.report') is None)" 2>/dev/null; then
-  log "python -m flexjoint_tools.report"
-  FLEXJOINT_RESULTS_DIR="$results_dir" python -m flexjoint_tools.report
+  && python -c "import importlib.util, sys; sys.exit(importlib.util.find_spec('flexjoint_analysis.report') is None)" 2>/dev/null; then
+  log "python -m flexjoint_analysis.report"
+  FLEXJOINT_RESULTS_DIR="$results_dir" python -m flexjoint_analysis.report
 fi
 
 if [ ${#failed[@]} -gt 0 ]; then

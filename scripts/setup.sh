@@ -69,6 +69,11 @@ ws="$root/ros2_ws"
 bstamp="$ws/.build-stamp"
 if [ ! -f "$bstamp" ] || [ -n "$(find "$ws/src" -newer "$bstamp" -type f -print -quit)" ]; then
   echo "[setup] colcon build"
+  # packages renamed or removed from src (e.g. flexjoint_tools, split into flexjoint_bag/analysis/bench):
+  # their old build and install trees would stay importable and hide a stale import
+  for d in "$ws"/install/flexjoint_*/ "$ws"/build/flexjoint_*/; do
+    [ -d "$d" ] && [ ! -d "$ws/src/$(basename "$d")" ] && rm -rf "$d"
+  done
   (
     cd "$ws"
     if [ "$mode" = wheels ]; then

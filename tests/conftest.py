@@ -1,6 +1,6 @@
 """Test-session isolation: every pytest run talks DDS on its own ROS_DOMAIN_ID, on localhost only.
 
-The id is leased with a lock file (flexjoint_tools.ros_domain) before any test imports rclpy and held for
+The id is leased with a lock file (flexjoint_bag.ros_domain) before any test imports rclpy and held for
 the whole
 session, so two test runs, or a test run and a demo, on one machine never share a domain.
 FLEXJOINT_TEST_DOMAIN_ID forces an id (no lease).
@@ -8,7 +8,7 @@ FLEXJOINT_TEST_DOMAIN_ID forces an id (no lease).
 
 import os
 
-from flexjoint_tools.ros_domain import lease_domains
+from flexjoint_bag.ros_domain import lease_domains
 
 if "FLEXJOINT_TEST_DOMAIN_ID" in os.environ:
     os.environ["ROS_DOMAIN_ID"] = os.environ["FLEXJOINT_TEST_DOMAIN_ID"]

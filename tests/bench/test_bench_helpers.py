@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from flexjoint_tools import bench
-from flexjoint_tools.bench_harness import rt_statistics
-from flexjoint_tools.bench_ros import DONE_RE
-from flexjoint_tools.bench_stats import Goal, check_goals, format_table, histogram, loglog_fit, summarize_us
+from flexjoint_bench import bench
+from flexjoint_bench.bench_harness import rt_statistics
+from flexjoint_bench.bench_ros import DONE_RE
+from flexjoint_bench.bench_stats import Goal, check_goals, format_table, histogram, loglog_fit, summarize_us
 
 
 def test_summarize_us_converts_seconds_to_microseconds():

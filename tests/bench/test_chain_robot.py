@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from flexjoint_bench.bench_core import Recording, replay_controller, run_chain
 from flexjoint_core.chain_robot import (
     ChainSpec,
     JointStateKinematics,
@@ -19,7 +20,6 @@ from flexjoint_core.surfaces import (
     PlaneCoordinatesTask,
     StackedTask,
 )
-from flexjoint_tools.bench_core import Recording, replay_controller, run_chain
 
 
 def test_three_joint_chain_is_the_paper_3r(tmp_path):
@@ -95,7 +95,7 @@ def test_chain_closed_loop_tracks_and_replay_reproduces_the_torques(tmp_path):
     setup, rec, check = run_chain(6, tmp_path, duration_s=0.08)
     assert check["converged"], check["failure"]
     assert check["max_plane_error_mm"] < 1.0 and check["max_joint_coordinate_error_mrad"] < 1.0
-    from flexjoint_tools.bench_core import chain_controller
+    from flexjoint_bench.bench_core import chain_controller
 
     res = replay_controller(lambda: chain_controller(setup, rec.h_s), Recording(**vars(rec)), repeats=1)
     assert res["max_torque_deviation_from_run_nm"] == 0.0

@@ -14,8 +14,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from flexjoint_bag.bag_reader import read_bag
 from flexjoint_core.simulation import simulate
-from flexjoint_tools.bag_reader import read_bag
 
 DURATION_S = 0.2
 SAMPLES = int(round(DURATION_S / 0.001)) + 1

@@ -29,13 +29,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from flexjoint_bag import recorder as recorder_module
+from flexjoint_bag.bag_reader import read_bag, read_bag_unfinished, topic_counts
+from flexjoint_bag.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
+from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_plant.plant_node import PlantNode
-from flexjoint_tools import recorder as recorder_module
-from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
-from flexjoint_tools.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
-from flexjoint_tools.ros_domain import lease_domains
 
 DURATION_S = 0.5
 SAMPLES = int(round(DURATION_S / 0.001)) + 1
@@ -64,7 +64,7 @@ PER_SAMPLE = ["/clock", "/flexjoint/state", "/joint_states", "/flexjoint/contact
 def _recorder(helpers, tmp, name, chunk=None, fsize=None, bag=None):
     bag = tmp / name if bag is None else bag
     topics = ", ".join(f'"{t}"' for t in TOPICS)
-    cmd = [helpers.executable("flexjoint_tools", "recorder"), "--ros-args", "--disable-external-lib-logs",
+    cmd = [helpers.executable("flexjoint_bag", "recorder"), "--ros-args", "--disable-external-lib-logs",
            "-p", f"output_dir:={bag}", "-p", f"topics:=[{topics}]",
            "-p", 'transient_local_topics:=["/flexjoint/trajectory"]']
     if chunk:

@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
+from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_core.assembly import build_controller, build_trajectory
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_plant.plant_node import PlantNode
-from flexjoint_tools.ros_domain import lease_domains
 
 DURATION_S = 0.4
 KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)

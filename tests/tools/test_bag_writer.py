@@ -14,20 +14,20 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from flexjoint_msgs.msg import FlexJointState
-from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
-from flexjoint_tools.bag_writer import (
+from flexjoint_bag.bag_reader import read_bag, read_bag_unfinished, topic_counts
+from flexjoint_bag.bag_writer import (
     BagOutputError,
     Rosbag2McapWriter,
     offered_qos_profiles_yaml,
     qos_profile_dict,
 )
-from flexjoint_tools.msg_definitions import (
+from flexjoint_bag.msg_definitions import (
     DEFINITION_SEPARATOR,
     MessageDefinitionNotFound,
     find_msg_file,
     full_message_definition,
 )
+from flexjoint_msgs.msg import FlexJointState
 
 T0_NS = 1_700_000_000_000_000_000
 HASH_STRING = "RIHS01_" + "ab" * 32
@@ -264,7 +264,7 @@ def test_truncated_bag_returns_exactly_the_messages_of_complete_chunks(tmp_path)
 
 
 def test_core_modules_do_not_import_rclpy():
-    code = ("import sys; import flexjoint_tools.bag_writer, flexjoint_tools.msg_definitions, "
-            "flexjoint_tools.bag_reader; print('rclpy' in sys.modules)")
+    code = ("import sys; import flexjoint_bag.bag_writer, flexjoint_bag.msg_definitions, "
+            "flexjoint_bag.bag_reader; print('rclpy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30, check=True)
     assert out.stdout.strip() == "False"

@@ -25,16 +25,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
+from flexjoint_bag.bag_reader import read_bag, read_bag_unfinished, topic_counts
+from flexjoint_bag.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
+from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_msgs.msg import FlexJointState, HybridTrajectory, TrajectoryChannel, TrajectorySegment
-from flexjoint_tools.bag_reader import read_bag, read_bag_unfinished, topic_counts
-from flexjoint_tools.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
-from flexjoint_tools.ros_domain import lease_domains
 
 DOMAIN_ID = lease_domains(1).id  # this module's own domain, leased for the session
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 ROOT = Path(__file__).resolve().parents[2]
-RECORDER = ROOT / "ros2_ws" / "install" / "flexjoint_tools" / "lib" / "flexjoint_tools" / "recorder"
+RECORDER = ROOT / "ros2_ws" / "install" / "flexjoint_bag" / "lib" / "flexjoint_bag" / "recorder"
 STATE_TYPE = "flexjoint_msgs/msg/FlexJointState"
 TRAJ_TYPE = "flexjoint_msgs/msg/HybridTrajectory"
 MESSAGE_RECORD_OVERHEAD = 31  # MCAP message record: opcode 1 + length 8 + channel 2 + seq 4 + times 16

@@ -10,12 +10,12 @@ import pytest
 matplotlib.use("Agg")
 import matplotlib.image as mpimg  # noqa: E402
 
-from flexjoint_tools import report  # noqa: E402
-from flexjoint_tools.report_figures import FIGURE_FILES  # noqa: E402
-from flexjoint_tools.run_analysis import SETTLED_FROM_S, SUMMARY_KEYS, jerk_step_response  # noqa: E402
-from flexjoint_tools.run_data import MissingTopicError, load_run, run_timing  # noqa: E402
-from flexjoint_tools.sampling_study import force_loop_limit_h  # noqa: E402
-from flexjoint_tools.sim_bag import SIM_TOPICS, simulate_to_bag  # noqa: E402
+from flexjoint_analysis import report  # noqa: E402
+from flexjoint_analysis.report_figures import FIGURE_FILES  # noqa: E402
+from flexjoint_analysis.run_analysis import SETTLED_FROM_S, SUMMARY_KEYS, jerk_step_response  # noqa: E402
+from flexjoint_analysis.run_data import MissingTopicError, load_run, run_timing  # noqa: E402
+from flexjoint_analysis.sampling_study import force_loop_limit_h  # noqa: E402
+from flexjoint_analysis.sim_bag import SIM_TOPICS, simulate_to_bag  # noqa: E402
 
 DURATION_S = 0.2
 SCENARIOS = ("ideal", "model_error_consistent")
@@ -174,3 +174,16 @@ def test_jerk_step_response_of_a_double_pole_pair_matches_the_closed_form():
     peak, t_peak = jerk_step_response(C, integral=False, horizon_s=0.5, samples=50001)
     assert t_peak == pytest.approx(3.0 / a, abs=1e-4)
     assert peak == pytest.approx(27.0 * math.exp(-3.0) / (6.0 * a**3), rel=1e-6)
+
+
+def test_a_loaded_bag_is_the_run_result_of_the_simulation_it_recorded(reported):
+    """load_run returns the core's RunResult type: the bag's arrays equal the simulation's bit for bit."""
+    from flexjoint_core.run_result import RunResult
+
+    results, sims, _ = reported
+    for s, sim in sims.items():
+        run = load_run(results, s)
+        assert isinstance(run, RunResult) and isinstance(sim, RunResult)
+        assert np.array_equal(run.step, sim.step) and run.constraint_violation_m is None
+        for name in ("theta", "theta_dot", "psi", "psi_dot", "contact_force", "torque", "y", "z", "gamma"):
+            assert np.array_equal(getattr(run, name), getattr(sim, name)), (s, name)

@@ -1,4 +1,4 @@
-"""ROS domain leases (flexjoint_tools.ros_domain): never two holders of one id, across processes too."""
+"""ROS domain leases (flexjoint_bag.ros_domain): never two holders of one id, across processes too."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from flexjoint_tools import ros_domain
+from flexjoint_bag import ros_domain
 
 
 @pytest.fixture
@@ -29,7 +29,7 @@ def test_leases_in_one_process_are_disjoint_and_in_range(lock_dir):
 def test_lease_held_by_another_process_is_not_taken_and_freed_when_it_dies(lock_dir):
     holder = subprocess.Popen(
         [sys.executable, "-c",
-         "import sys, time; from flexjoint_tools import ros_domain as r; l = r.lease_domains(1); "
+         "import sys, time; from flexjoint_bag import ros_domain as r; l = r.lease_domains(1); "
          "print(l.id, flush=True); time.sleep(60)"],
         stdout=subprocess.PIPE, text=True, env={**os.environ, "FLEXJOINT_DOMAIN_LOCK_DIR": str(lock_dir)},
     )

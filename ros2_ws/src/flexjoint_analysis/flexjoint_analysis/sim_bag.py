@@ -11,7 +11,7 @@ Header stamps are the simulation time t_k = k h; log and publish times are a syn
 epoch plus the controller's accumulated compute time), since no process published anything. Such a bag is
 for tests and for developing the report; the bags of `make demo` come from the nodes (scripts/run_demo.sh).
 
-    python -m flexjoint_tools.sim_bag ideal model_error --results results [--duration 1.0]
+    python -m flexjoint_analysis.sim_bag ideal model_error --results results [--duration 1.0]
 
 writes results/<scenario>/bag/ and results/<scenario>/bag_origin.txt (which the report quotes).
 """
@@ -64,9 +64,9 @@ def write_simulation_bag(
     """
     from rclpy.serialization import serialize_message
 
+    from flexjoint_bag.bag_writer import Rosbag2McapWriter, offered_qos_profiles_yaml, qos_profile_dict
+    from flexjoint_bag.msg_definitions import full_message_definition
     from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
-    from flexjoint_tools.bag_writer import Rosbag2McapWriter, offered_qos_profiles_yaml, qos_profile_dict
-    from flexjoint_tools.msg_definitions import full_message_definition
 
     topics = list(SIM_TOPICS) if topics is None else list(topics)
     unknown = sorted(set(topics) - set(SIM_TOPICS))
@@ -157,7 +157,8 @@ def simulate_to_bag(
     out = Path(results_dir) / Path(scenario).stem
     write_simulation_bag(result, trajectory, out / "bag", topics)
     (out / ORIGIN_FILE).write_text(
-        "in-process flexjoint_core.simulation.simulate (no ROS nodes), written by flexjoint_tools.sim_bag\n"
+        "in-process flexjoint_core.simulation.simulate (no ROS nodes), "
+        "written by flexjoint_analysis.sim_bag\n"
     )
     return result
 

@@ -1,8 +1,9 @@
 """One recorded run as aligned numpy arrays: the bag of results/<scenario>/ plus what lies beside it.
 
-`load_run(results_dir, scenario)` reads results/<scenario>/bag (flexjoint_tools.bag_reader, messages decoded
-from the schemas in the file) and pairs, by sample index k (the `step` field), the plant's
-/flexjoint/state, the controller's /flexjoint/controller_state and the applied /flexjoint/torque. The
+`load_run(results_dir, scenario)` returns a RunData, the core's RunResult with the bag's extras. It reads
+results/<scenario>/bag (flexjoint_bag.bag_reader, messages decoded from the schemas in the file) and pairs,
+by sample index k (the `step` field), the plant's /flexjoint/state, the controller's
+/flexjoint/controller_state and the applied /flexjoint/torque. The
 run's wall time and missed deadlines come from the best source present:
 
   1. the plant's log results/<scenario>/logs/plant.log, line "done: N samples, M misses, ... wall time X s"
@@ -26,7 +27,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from flexjoint_tools.bag_reader import read_bag
+from flexjoint_bag.bag_reader import read_bag
+from flexjoint_core.run_result import RunResult
 
 __all__ = [
     "STATE_TOPIC",
@@ -73,34 +75,18 @@ class RunTiming:
     detail: str = ""
 
 
-@dataclass
-class RunData:
-    """Samples k present both as a plant state and as a controller state, in step order.
+@dataclass(kw_only=True)
+class RunData(RunResult):
+    """A recorded run: the RunResult (flexjoint_core.run_result, the type the in-process loop returns) of the
+    samples k present both as a plant state and as a controller state, in step order, plus what the bag
+    carries besides.
 
-    Arrays: one row per sample. `torque` is the applied command (TorqueCommand; the ControllerState's torque
-    where a command is missing).
+    `torque` is the applied command (TorqueCommand; the ControllerState's torque where a command is
+    missing); `t` is the state stamp t_k [s]; `constraint_violation_m` is None (run_analysis computes it).
     """
 
     scenario: str
     bag_dir: Path
-    step: np.ndarray
-    t: np.ndarray  # state stamp t_k [s]
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    psi: np.ndarray
-    psi_dot: np.ndarray
-    contact_force: np.ndarray  # the plant's true lambda [N]
-    y: np.ndarray
-    y_dot: np.ndarray
-    y_desired: np.ndarray
-    lambda_used: np.ndarray
-    lambda_desired: np.ndarray
-    z: np.ndarray
-    gamma: np.ndarray
-    torque: np.ndarray
-    iterations: np.ndarray
-    residual: np.ndarray
-    compute_time_s: np.ndarray
     force_source: str
     state_log_time_ns: np.ndarray
     counts: dict[str, int]  # messages per topic in the bag

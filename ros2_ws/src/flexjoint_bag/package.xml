@@ -1,13 +1,14 @@
 <?xml version="1.0"?>
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
-  <name>flexjoint_tools</name>
+  <name>flexjoint_bag</name>
   <version>0.1.0</version>
-  <description>Tools of flexjoint: a recorder writing rosbag2-compatible MCAP bags without rosbag2, and a bag reader.</description>
+  <description>Bags of flexjoint: a recorder writing rosbag2-compatible MCAP bags without rosbag2, the writer, a reader, message definitions from the ament index, and ROS domain leases.</description>
   <maintainer email="flexjoint@example.com">flexjoint developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap and mcap-ros2-support have no rosdep keys: they come from pip (requirements/python.txt). -->
 

@@ -1,7 +1,7 @@
-"""Harness processes of `flexjoint_tools.bench` (not nodes of the system): two-process ping-pong and the
+"""Harness processes of `flexjoint_bench.bench` (not nodes of the system): two-process ping-pong and the
 1 kHz real-time pair. Started by bench_ros / bench_realtime as
 
-    python -m flexjoint_tools.bench_harness <role> '<json config>'
+    python -m flexjoint_bench.bench_harness <role> '<json config>'
 
 with role ping | pong | rt_plant | rt_controller. Every process ends by itself (after its duration, on the
 peer's stop message, or at its own deadline) and the measuring side (ping, rt_plant) writes its results as
@@ -488,7 +488,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2 or argv[0] not in ROLES:
         print(
-            f"usage: python -m flexjoint_tools.bench_harness {{{'|'.join(ROLES)}}} '<json config>'",
+            f"usage: python -m flexjoint_bench.bench_harness {{{'|'.join(ROLES)}}} '<json config>'",
             file=sys.stderr,
         )
         return 2

@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 (after selecting the backend)
 import numpy as np  # noqa: E402
 
-from flexjoint_tools.run_analysis import SETTLED_FROM_S, force_error, position_error  # noqa: E402
-from flexjoint_tools.run_data import RunData  # noqa: E402
+from flexjoint_analysis.run_analysis import SETTLED_FROM_S, force_error, position_error  # noqa: E402
+from flexjoint_analysis.run_data import RunData  # noqa: E402
 
 __all__ = [
     "PAPER_FIGURES",

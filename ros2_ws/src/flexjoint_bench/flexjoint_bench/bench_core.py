@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from flexjoint_bench.bench_stats import histogram, loglog_fit, summarize_us
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
 from flexjoint_core.chain_robot import ChainSpec, chain_setup
 from flexjoint_core.closed_loop import StepController, run_closed_loop
@@ -31,7 +32,6 @@ from flexjoint_core.plant import FlexJointPlant, PlantState, static_equilibrium
 from flexjoint_core.run_result import RunResult
 from flexjoint_core.sampled_plant import Eq30Plant
 from flexjoint_core.simulation import load_params, simulate
-from flexjoint_tools.bench_stats import histogram, loglog_fit, summarize_us
 
 
 @dataclass

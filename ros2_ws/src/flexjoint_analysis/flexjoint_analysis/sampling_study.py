@@ -20,7 +20,7 @@ The runs are in process (flexjoint_core.assembly builds the same plant and contr
 loop is flexjoint_core.closed_loop.run_closed_loop, as in simulate, stopped at a failure so that the errors
 up to it are kept): the study needs some forty runs, which over ROS would take many minutes.
 
-    python -m flexjoint_tools.sampling_study [--results results] [--jobs 2]
+    python -m flexjoint_analysis.sampling_study [--results results] [--jobs 2]
 
 writes results/sampling_study.json and results/sampling_study.png.
 """

@@ -50,7 +50,7 @@ INFINITE_DURATION_NS = 9223372036854775807
 """RMW_DURATION_INFINITE in ns; written as {sec: 9223372036, nsec: 854775807}."""
 
 METADATA_VERSION = 9
-_LIBRARY = "flexjoint_tools rosbag2-mcap writer"
+_LIBRARY = "flexjoint_bag rosbag2-mcap writer"
 
 
 class BagOutputError(OSError):

@@ -1,4 +1,4 @@
-"""1 kHz real-time benchmark of `flexjoint_tools.bench`: a plant-like publisher and a controller-like echo in
+"""1 kHz real-time benchmark of `flexjoint_bench.bench`: a plant-like publisher and a controller-like echo in
 two processes (bench_harness rt_plant / rt_controller), in several configurations of executor and
 scheduling; the publisher measures deadline misses, latency from state publish to torque receipt, and
 period jitter.
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from flexjoint_tools.bench_ros import run_pair
+from flexjoint_bench.bench_ros import run_pair
 
 CONFIGS: dict[str, dict[str, Any]] = {
     "timer_single": {

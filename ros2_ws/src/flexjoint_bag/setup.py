@@ -1,6 +1,6 @@
 from setuptools import find_packages, setup
 
-package_name = "flexjoint_tools"
+package_name = "flexjoint_bag"
 
 setup(
     name=package_name,
@@ -14,13 +14,14 @@ setup(
     zip_safe=False,
     maintainer="flexjoint developers",
     maintainer_email="flexjoint@example.com",
-    description="Recorder writing rosbag2-compatible MCAP bags without rosbag2, and a bag reader.",
+    description=(
+        "Bags of flexjoint: a recorder writing rosbag2-compatible MCAP bags without rosbag2, the "
+        "writer, a reader, message definitions from the ament index, and ROS domain leases."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = flexjoint_tools.recorder:main",
-            "report = flexjoint_tools.report:main",
-            "sampling_study = flexjoint_tools.sampling_study:main",
+            "recorder = flexjoint_bag.recorder:main",
         ],
     },
 )

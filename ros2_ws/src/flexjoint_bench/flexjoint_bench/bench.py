@@ -1,7 +1,7 @@
 """`make bench` (project issue #7): performance of the controller step, the plant, the ROS loop, 1 kHz real
 time and the recorder, measured in one run on this machine; writes results/bench.json and prints tables.
 
-    python -m flexjoint_tools.bench
+    python -m flexjoint_bench.bench
 
 Sections (in this order; each prints its table when done):
   core      the controller step over the recorded ideal scenario at h = 1 ms (median, p99, iterations),
@@ -46,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from flexjoint_tools import bench_core, bench_realtime, bench_ros
-from flexjoint_tools.bench_stats import Goal, check_goals, format_table, machine_info
+from flexjoint_bench import bench_core, bench_realtime, bench_ros
+from flexjoint_bench.bench_stats import Goal, check_goals, format_table, machine_info
 
 SECTIONS = ("core", "profile", "scaling", "lockstep", "realtime", "recorder")
 CHAIN_SIZES = (3, 6, 7, 12)

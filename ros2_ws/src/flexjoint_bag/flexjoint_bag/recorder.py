@@ -1,7 +1,7 @@
 """``flexjoint_recorder``: record topics into a rosbag2-compatible MCAP bag, without rosbag2.
 
-Run it as ``ros2 run flexjoint_tools recorder --ros-args -p ...`` or, without the ``ros2`` CLI, as
-``<install>/flexjoint_tools/lib/flexjoint_tools/recorder --ros-args -p ...``::
+Run it as ``ros2 run flexjoint_bag recorder --ros-args -p ...`` or, without the ``ros2`` CLI, as
+``<install>/flexjoint_bag/lib/flexjoint_bag/recorder --ros-args -p ...``::
 
     recorder --ros-args -p output_dir:=/tmp/run1 \\
         -p 'topics:=["/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
@@ -74,13 +74,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from flexjoint_tools.bag_writer import (
+from flexjoint_bag.bag_writer import (
     BagOutputError,
     Rosbag2McapWriter,
     offered_qos_profiles_yaml,
     qos_profile_dict,
 )
-from flexjoint_tools.msg_definitions import (
+from flexjoint_bag.msg_definitions import (
     InvalidTypeName,
     MessageDefinitionNotFound,
     full_message_definition,

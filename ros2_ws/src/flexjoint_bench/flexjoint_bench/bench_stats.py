@@ -1,4 +1,4 @@
-"""Statistics and bookkeeping for `flexjoint_tools.bench`: summaries of timing samples, log-log fits, the
+"""Statistics and bookkeeping for `flexjoint_bench.bench`: summaries of timing samples, log-log fits, the
 machine description, goal checks and the printed tables. No ROS, no timing of its own."""
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from flexjoint_tools.run_data import RunData, RunTiming
+from flexjoint_analysis.run_data import RunData, RunTiming
 
 __all__ = [
     "SETTLED_FROM_S",

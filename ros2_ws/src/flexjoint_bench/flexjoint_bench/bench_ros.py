@@ -1,4 +1,4 @@
-"""ROS benchmarks of `flexjoint_tools.bench`: the real nodes in lockstep (with and without the recorder) and
+"""ROS benchmarks of `flexjoint_bench.bench`: the real nodes in lockstep (with and without the recorder) and
 the two-process ping-pong ceiling; the process plumbing shared with bench_realtime.
 
 The real nodes are started as scripts/run_demo.sh starts them (`ros2 run` when the CLI exists, else the
@@ -129,7 +129,7 @@ def rss_mb(pid: int) -> float:
 
 
 def harness_cmd(role: str, cfg: dict[str, Any]) -> list[str]:
-    return [sys.executable, "-m", "flexjoint_tools.bench_harness", role, json.dumps(cfg)]
+    return [sys.executable, "-m", "flexjoint_bench.bench_harness", role, json.dumps(cfg)]
 
 
 def run_pair(
@@ -225,7 +225,7 @@ def lockstep_nodes(
                 shutil.rmtree(bag)
             topics = "[" + ",".join(f'"{t}"' for t in RECORDED_TOPICS) + "]"
             procs["recorder"] = start(
-                node_command("flexjoint_tools", "recorder")
+                node_command("flexjoint_bag", "recorder")
                 + ros_args
                 + [
                     "-p",
@@ -330,7 +330,7 @@ def lockstep_nodes(
 
 
 def _recorder_figures(bag: Path, run: dict[str, Any]) -> dict[str, Any]:
-    from flexjoint_tools.bag_reader import topic_counts
+    from flexjoint_bag.bag_reader import topic_counts
 
     try:
         counts = topic_counts(bag)

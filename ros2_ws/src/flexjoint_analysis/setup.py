@@ -1,0 +1,30 @@
+from setuptools import find_packages, setup
+
+package_name = "flexjoint_analysis"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    package_data={package_name: ["templates/*.md.in"]},
+    install_requires=["setuptools", "numpy", "pyyaml", "matplotlib"],
+    zip_safe=False,
+    maintainer="flexjoint developers",
+    maintainer_email="flexjoint@example.com",
+    description=(
+        "Analysis of flexjoint runs: recorded runs as arrays (run data), their numbers and checks, "
+        "the report and its figures, the sampling-time study, and in-process simulations written as "
+        "bags."
+    ),
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "report = flexjoint_analysis.report:main",
+            "sampling_study = flexjoint_analysis.sampling_study:main",
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""flexjoint benchmarks (`make bench`, bench.py): core, scaling, ROS loop, real time, recorder."""

@@ -1,1 +1,0 @@
-"""flexjoint tools: rosbag2-compatible MCAP recording without rosbag2 (see recorder.py, bag_writer.py)."""
