@@ -176,6 +176,33 @@ def test_jerk_step_response_of_a_double_pole_pair_matches_the_closed_form():
     assert peak == pytest.approx(27.0 * math.exp(-3.0) / (6.0 * a**3), rel=1e-6)
 
 
+def test_every_template_block_is_used_and_every_used_block_exists():
+    """The prose of report.md lives in templates/report.md.in: no block unused, none named missing."""
+    import re
+    from pathlib import Path
+
+    from flexjoint_analysis import report_template
+
+    names = set(report_template.blocks())
+    package = Path(report_template.__file__).resolve().parent
+    code = "".join(p.read_text() for p in package.glob("report*.py"))
+    used = set(re.findall(r'text\(\s*"(\w+)"', code))
+    used |= set(re.findall(r'"(params_from_\w+)"', code))
+    assert used == names, (sorted(used - names), sorted(names - used))
+
+
+def test_template_blocks_fill_every_placeholder_and_refuse_a_missing_one():
+    from flexjoint_analysis.report_template import blocks, text
+
+    for name, template in blocks().items():
+        keys = {m.group("named") or m.group("braced") for m in template.pattern.finditer(template.template)}
+        keys.discard(None)
+        out = text(name, **{k: f"<{k}>" for k in keys})
+        assert "$" not in out and all(f"<{k}>" in out for k in keys), name
+    with pytest.raises(KeyError, match="items"):
+        text("drift", ratio="1")
+
+
 def test_a_loaded_bag_is_the_run_result_of_the_simulation_it_recorded(reported):
     """load_run returns the core's RunResult type: the bag's arrays equal the simulation's bit for bit."""
     from flexjoint_core.run_result import RunResult
