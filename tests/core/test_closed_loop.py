@@ -42,8 +42,8 @@ class Recorder:
         self.theta: list[np.ndarray] = []
         self.lam: list[np.ndarray] = []
 
-    def reset(self, t_s, theta, theta_dot, lambda_measured, y_ddot=None):
-        self.inner.reset(t_s, theta, theta_dot, lambda_measured, y_ddot)
+    def reset(self, t_s, theta, theta_dot, lambda_measured, y_ddot=None, y_dddot=None, lambda_dot=None):
+        self.inner.reset(t_s, theta, theta_dot, lambda_measured, y_ddot, y_dddot, lambda_dot)
 
     def step(self, k, t_s, theta, theta_dot, psi, psi_dot, lambda_measured):
         self.theta.append(np.array(theta))

@@ -44,8 +44,11 @@ class StepController(Protocol):
         theta_dot: np.ndarray,
         lambda_measured: np.ndarray,
         y_ddot: np.ndarray | None = None,
+        y_dddot: np.ndarray | None = None,
+        lambda_dot: np.ndarray | None = None,
     ) -> None:
-        """(Re)start from a measured state at time t_s [s]."""
+        """(Re)start from a measured state at time t_s [s], with the task acceleration and jerk and the force
+        rate where known (None: zero)."""
         ...
 
     def step(
