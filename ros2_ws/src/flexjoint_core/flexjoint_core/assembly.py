@@ -119,6 +119,8 @@ def _tangent_basis(normal: np.ndarray) -> np.ndarray:
         if np.linalg.norm(v) > 1e-6:
             t1 = v / np.linalg.norm(v)
             break
+    if t1 is None:
+        raise ConfigError("constraint.normal", normal.tolist(), "a nonzero normal")
     t2 = np.cross(normal, t1)
     t2 /= np.linalg.norm(t2)
     # orient so that for n = (1, 0, 0): t1 = e_y, t2 = e_z

@@ -260,11 +260,25 @@ class ChainRobotModel(RobotModel):
         )
 
 
-def load_chain(spec: ChainSpec | int, directory: str | Path, **scales: float) -> ChainRobotModel:
+def load_chain(
+    spec: ChainSpec | int,
+    directory: str | Path,
+    *,
+    mass_scale: float = 1.0,
+    stiffness_scale: float = 1.0,
+    rotor_inertia_scale: float = 1.0,
+) -> ChainRobotModel:
     """Write the chain's files into `directory` and load them (scales as load_robot's)."""
     spec = ChainSpec(spec) if isinstance(spec, int) else spec
     urdf, flex = write_chain(spec, directory)
-    return ChainRobotModel.from_model(load_robot(urdf, flex, **scales))
+    model = load_robot(
+        urdf,
+        flex,
+        mass_scale=mass_scale,
+        stiffness_scale=stiffness_scale,
+        rotor_inertia_scale=rotor_inertia_scale,
+    )
+    return ChainRobotModel.from_model(model)
 
 
 @dataclass

@@ -45,13 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     e = np.linalg.norm(res.y_desired - res.y, axis=1)
     ef = np.abs(res.lambda_desired - res.contact_force).max(axis=1)
     late = res.t >= 0.15
+    drift = res.constraint_violation_m if res.constraint_violation_m is not None else np.zeros(1)
     print(
         f"{res.meta['scenario']}: {len(res.t)} samples, h = {res.meta['h_s'] * 1e3:g} ms, "
         f"wall {res.meta['wall_time_s']:.2f} s\n"
         f"  position error max (t >= 0.15 s) {e[late].max() * 1e3:.3f} mm, final {e[-1] * 1e3:.3f} mm\n"
         f"  force error max (t >= 0.15 s) {ef[late].max():.3f} N, final {ef[-1]:.3f} N\n"
         f"  |T| max {np.abs(res.torque).max():.1f} N m, iterations {res.meta['iteration_histogram']}\n"
-        f"  constraint drift max {res.constraint_violation_m.max():.2e} m\n"
+        f"  constraint drift max {np.max(drift):.2e} m\n"
         f"  saved {out}"
     )
     return 0

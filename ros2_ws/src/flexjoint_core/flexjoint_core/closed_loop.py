@@ -105,7 +105,9 @@ def run_closed_loop(
     drift = np.zeros(rows)
     counts: dict[int, int] = {}
     pending: deque[tuple[PlantState, np.ndarray]] = deque(maxlen=delay_samples + 1)
-    status, message, failure_step, error = "ok", "", None, None
+    status, message = "ok", ""
+    failure_step: int | None = None
+    error: BaseException | None = None
     done = 0
     perf = time.perf_counter
     wall0 = perf()

@@ -162,7 +162,9 @@ class ImplicitInverseDynamicsController:
         self._lu = eigenpy.PartialPivLU(np.eye(n))  # small dense solves: ~10x cheaper than numpy.linalg.solve
         # surfaces affine in the end point (planes): R = W J and R' = W J' per iterate, W fixed
         self._W: np.ndarray | None = None
+        self._affine_maps: tuple[AffinePointMap, AffinePointMap] | None = None
         if isinstance(constraint, AffinePointMap) and isinstance(task, AffinePointMap):
+            self._affine_maps = (constraint, task)
             self._W = np.ascontiguousarray(np.vstack([constraint.affine(0.0)[0], task.affine(0.0)[0]]))
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
@@ -182,10 +184,11 @@ class ImplicitInverseDynamicsController:
     # ------------------------------------------------------------------ helpers
     def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
         """g, E, G, E', G' and y, P, H, P', H' at (theta, theta_dot, t) into the stacked buffers."""
-        if self._W is not None:
-            x = self._evaluate_rows(theta, theta_dot, t_s)
+        W = self._W
+        if W is not None:
+            x = self._affine_rows(W, theta, theta_dot)
             self._affine_rates(t_s)
-            np.dot(self._W, x, out=self._value)
+            np.dot(W, x, out=self._value)
             self._value += self._c0
             return
         kin = self.model.point_kinematics(theta, theta_dot)
@@ -199,7 +202,11 @@ class ImplicitInverseDynamicsController:
         W = self._W
         if W is None:
             self._evaluate_maps(theta, theta_dot, t_s)
-            return None
+        else:
+            self._affine_rows(W, theta, theta_dot)
+
+    def _affine_rows(self, W: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """R = W J and R' = W J' of affine maps; returns the end point x."""
         x, J, J_dot = self.model.point_jacobians(theta, theta_dot)
         np.dot(W, J, out=self._R)
         np.dot(W, J_dot, out=self._R_dot)
@@ -208,11 +215,13 @@ class ImplicitInverseDynamicsController:
     def _affine_rates(self, t_s: float) -> None:
         """c(t), c'(t), c''(t) of the affine maps: value offsets, G and H, G' and H'."""
         m = self.m
-        _, c0, c_dot, c_ddot = self.constraint.affine(t_s)
+        maps = self._affine_maps
+        assert maps is not None  # called on the affine path only
+        _, c0, c_dot, c_ddot = maps[0].affine(t_s)
         self._c0[:m] = c0
         self._rate[:m] = c_dot
         self._rate_dot[:m] = c_ddot
-        _, c0, c_dot, c_ddot = self.task.affine(t_s)
+        _, c0, c_dot, c_ddot = maps[1].affine(t_s)
         self._c0[m:] = c0
         self._rate[m:] = c_dot
         self._rate_dot[m:] = c_ddot

@@ -36,7 +36,7 @@ MOTION_GAIN_ROWS = 5
 FORCE_GAIN_ROWS = 3
 """Rows of Gains.B: B1 .. B3."""
 
-FloatOrSequence = float | Sequence[float]
+FloatOrSequence = float | Sequence[float] | np.ndarray
 
 
 @dataclass(frozen=True, eq=False)

@@ -72,6 +72,22 @@ class FlexJointPlant:
     constant of the motion; a moving constraint (e.g. offset_rate_m_s != 0) does work on the robot.
     """
 
+    robot: RobotModel
+    constraint: ConstraintModel | None
+    m: int
+    h_s: float
+    substeps: int
+    _n: int
+    _slices: tuple[slice, slice, slice, slice]
+    _K: np.ndarray
+    _D: np.ndarray
+    _inv_I_r: np.ndarray
+    _D_r: np.ndarray
+    _has_D: bool
+    _has_D_r: bool
+    _terms: MapTerms
+    _no_lambda: np.ndarray
+
     def __init__(
         self, robot: RobotModel, constraint: ConstraintModel | None, *, h_s: float, substeps: int = 4
     ) -> None:
@@ -113,7 +129,9 @@ class FlexJointPlant:
         f = -(Q + elastic)
         if self.m:
             kin = robot.point_kinematics(theta, theta_dot)
-            terms = self.constraint.evaluate(kin, t, self._terms)
+            constraint = self.constraint
+            assert constraint is not None  # m > 0
+            terms = constraint.evaluate(kin, t, self._terms)
             bias = terms.jac_dot @ theta_dot + terms.rate_dot  # E_dot theta_dot + G_dot
             theta_dd, lam = constrained_accelerations(M, terms.jac, f, bias)
         else:
@@ -191,6 +209,7 @@ class FlexJointPlant:
         if not self.m:
             return 0.0
         kin = self.robot.point_kinematics(state.theta, state.theta_dot)
+        assert self.constraint is not None  # m > 0
         g = self.constraint.evaluate(kin, state.t_s, self._terms).value
         return float(math.sqrt(float(g @ g)))
 

@@ -457,9 +457,17 @@ def load_robot(
     return robot
 
 
-def paper_3r(**scales: float) -> RobotModel:
+def paper_3r(
+    *, mass_scale: float = 1.0, stiffness_scale: float = 1.0, rotor_inertia_scale: float = 1.0
+) -> RobotModel:
     """The packaged 3R spatial arm of section 4 (gravity -y, end point A, theta_0 = (-30, 120, -150) deg).
 
-    Keyword arguments are load_robot's scales: mass_scale, stiffness_scale, rotor_inertia_scale.
+    Keyword arguments are load_robot's scales.
     """
-    return load_robot(PAPER_3R_URDF, PAPER_3R_FLEXIBILITY, **scales)
+    return load_robot(
+        PAPER_3R_URDF,
+        PAPER_3R_FLEXIBILITY,
+        mass_scale=mass_scale,
+        stiffness_scale=stiffness_scale,
+        rotor_inertia_scale=rotor_inertia_scale,
+    )

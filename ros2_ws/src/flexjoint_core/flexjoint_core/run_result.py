@@ -76,5 +76,6 @@ class RunResult:
     def save_npz(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, **self.arrays(), meta=np.array(repr(self.meta)))
+        arrays: dict[str, Any] = dict(self.arrays(), meta=np.array(repr(self.meta)))
+        np.savez_compressed(path, **arrays)
         return path
