@@ -43,12 +43,9 @@ class StepController(Protocol):
         theta: np.ndarray,
         theta_dot: np.ndarray,
         lambda_measured: np.ndarray,
-        y_ddot: np.ndarray | None = None,
-        y_dddot: np.ndarray | None = None,
-        lambda_dot: np.ndarray | None = None,
     ) -> None:
-        """(Re)start from a measured state at time t_s [s], with the task acceleration and jerk and the force
-        rate where known (None: zero)."""
+        """(Re)start from a measured state at time t_s [s] (implementations may take more, optional, rates:
+        ImplicitInverseDynamicsController's y_ddot, y_dddot, lambda_dot)."""
         ...
 
     def step(

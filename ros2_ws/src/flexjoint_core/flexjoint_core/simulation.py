@@ -10,10 +10,12 @@ from pathlib import Path
 from typing import Any
 
 from . import parameters
-from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory
+from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory, motion_start
 from .closed_loop import run_closed_loop
+from .exceptions import ConfigError
 from .run_result import RunResult
 from .sampled_plant import Eq30Plant
+from .surface_assembly import task_row_kinds
 
 __all__ = ["load_params", "scenario_names", "scenario_path", "simulate"]
 
@@ -31,10 +33,24 @@ def scenario_names() -> list[str]:
 
 
 def load_params(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None):
-    """Validated parameters of each node for a scenario file, with optional per-node overrides."""
+    """Validated parameters of each node for a scenario file, with optional per-node overrides.
+
+    An override under the node `/**` applies to every node whose table declares the parameter, as `/**` in
+    the file does; an unknown node is refused."""
     raw = parameters.load_scenario_file(scenario_path(name_or_path))
+    tables = parameters.NODE_TABLES
     for node, values in (overrides or {}).items():
-        raw.setdefault(node, {}).update(values)
+        if node == "/**":
+            for name, value in values.items():
+                declared = [n for n, table in tables.items() if any(s.name == name for s in table)]
+                if not declared:
+                    raise ConfigError(name, value, "a parameter of " + ", ".join(tables))
+                for n in declared:
+                    raw[n][name] = value
+        elif node in tables:
+            raw[node].update(values)
+        else:
+            raise ConfigError("node", node, " | ".join(("/**", *tables)))
     return {
         node: parameters.validate(parameters.NODE_TABLES[node], raw[node]) for node in parameters.NODE_TABLES
     }
@@ -49,7 +65,9 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
     params = load_params(name_or_path, overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
-    controller = build_controller(cp, build_trajectory(tp))
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)  # for NaN start values (kind segments)
+    trajectory = build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
+    controller = build_controller(cp, trajectory)
     steps = int(round(pp["duration_s"] / pp["h_s"])) + 1
     result = run_closed_loop(Eq30Plant(setup.plant, setup.state0), controller, steps)
     if result.error is not None:
@@ -64,5 +82,7 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
         duration_s=pp["duration_s"],
         substeps=pp["substeps"],
         joint_names=list(setup.robot.joint_names),
+        task_rows=list(task_row_kinds(controller.task)),
+        boundaries_s=sorted({b for p in (*trajectory.motion, *trajectory.force) for b in p.boundaries}),
     )
     return result
