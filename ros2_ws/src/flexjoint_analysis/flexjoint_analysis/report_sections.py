@@ -29,7 +29,7 @@ PAPER_DEFLECTION_DEG = (0.0, 0.36, -0.51)
 
 
 def _at(run: RunData, t: float) -> int:
-    return int(min(np.searchsorted(run.t, t - 1e-9), len(run.t) - 1))
+    return min(int(np.searchsorted(run.t, t - 1e-9)), len(run.t) - 1)
 
 
 def _join(values, fmt: str) -> str:

@@ -168,7 +168,7 @@ def load_run(results_dir: str | Path, scenario: str) -> RunData:
                     },
                 )
             )
-    metadata = {}
+    metadata: dict[str, Any] = {}
     meta_path = bag_dir / "metadata.yaml"
     if meta_path.is_file():
         metadata = (yaml.safe_load(meta_path.read_text()) or {}).get("rosbag2_bagfile_information", {}) or {}

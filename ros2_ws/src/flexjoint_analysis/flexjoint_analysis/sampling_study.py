@@ -139,6 +139,7 @@ def force_loop_spectral_radius(b1: float, b2: float, b3: float, integral: bool, 
     """Largest root modulus of the characteristic polynomial of force_loop_limit_h at h."""
     zm1 = np.array([1.0, -1.0])
     z = np.array([1.0, 0.0])
+    terms: tuple[np.ndarray, ...]
     if integral:
         terms = (
             np.polymul(np.polymul(zm1, zm1), zm1),

@@ -27,7 +27,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, cast
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -301,7 +301,8 @@ class Rosbag2McapWriter:
             reason = f"cannot create {self.mcap_path.name} ({err.strerror or err})"
             raise BagOutputError(bag_dir, reason) from None
         self._sink = _WriteThrough(raw)
-        self._writer = Writer(self._sink, chunk_size=chunk_size, compression=CompressionType.NONE)
+        sink = cast(IO[bytes], self._sink)  # a binary sink with write/tell/flush, as Writer needs
+        self._writer = Writer(sink, chunk_size=chunk_size, compression=CompressionType.NONE)
         self._writer.start(profile="ros2", library=_LIBRARY)
 
     # -- topics ----------------------------------------------------------------------------------------

@@ -390,7 +390,7 @@ class FlexJointRecorder(Node):
                                       f"cannot write {self._ready_file} ({err.strerror or err})") from None
 
     # -- recording -------------------------------------------------------------------------------------
-    def _make_callback(self, state: _TopicState) -> Callable[[bytes, dict], None]:
+    def _make_callback(self, state: _TopicState) -> Callable[..., None]:  # (raw bytes, message info)
         topic = state.spec.name
         writer = self._writer
         clock = self.get_clock()
