@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from flexjoint_core.assembly import build_surface, build_trajectory, initial_pose
+from flexjoint_core.closed_loop import run_closed_loop
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.plant import FlexJointPlant, static_equilibrium
 from flexjoint_core.rigid_controller import RigidControllerConfig, RigidHybridController
@@ -45,21 +46,15 @@ def run(robot: RobotModel, feedback: str = "link", steps: int = STEPS):
     controller = RigidHybridController(
         robot, constraint, task, build_trajectory(params["flexjoint_trajectory"]), config
     )
-    s = plant.state
-    controller.reset(0.0, s.theta, s.theta_dot, plant.contact_force())
+    run = run_closed_loop(  # lost (|T| > 1e4 N m): stop before the plant's integration blows up
+        plant, controller, steps, stop=lambda k, res, lam: "lost" if np.abs(res.torque).max() > 1e4 else None
+    )
+    done = run.samples
     y_err, f_err, torque = np.full(steps, np.nan), np.full(steps, np.nan), np.full(steps, np.nan)
-    for k in range(steps):
-        s = plant.state
-        lam = plant.contact_force()
-        res = controller.step(k, s.t_s, s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
-        y_true = task.basis_t @ robot.end_point(s.theta)  # the link's end point, whatever the feedback
-        y_err[k] = np.abs(y_true - res.y_desired).max()
-        f_err[k] = abs(float(lam[0] - res.lambda_desired[0]))
-        torque[k] = np.abs(res.torque).max()
-        if torque[k] > 1e4:  # lost: stop before the plant's integration blows up
-            break
-        if k + 1 < steps:
-            plant.hold(res.torque)
+    y_true = np.array([task.basis_t @ robot.end_point(theta) for theta in run.theta]).reshape(done, -1)
+    y_err[:done] = np.abs(y_true - run.y_desired).max(axis=1)  # the link's end point, whatever the feedback
+    f_err[:done] = np.abs(run.contact_force[:, 0] - run.lambda_desired[:, 0])
+    torque[:done] = np.abs(run.torque).max(axis=1)
     return np.arange(steps) * 1e-3, y_err, f_err, torque
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from flexjoint_tools.bag_check import bag_problems
-from flexjoint_tools.sim_bag import simulate_to_bag
+from flexjoint_analysis.sim_bag import simulate_to_bag
+from flexjoint_bag.bag_check import bag_problems
 
 PER_SAMPLE = ["/flexjoint/state", "/flexjoint/torque", "/flexjoint/controller_state", "/flexjoint/reference"]
 
@@ -26,7 +26,7 @@ def test_complete_bag_passes_and_short_or_missing_topic_is_named(tmp_path):
     assert bag_problems(short, samples, [], once=["/flexjoint/trajectory"]) == [
         "/flexjoint/trajectory: 0 messages, expected 1"
     ]
-    check = [sys.executable, "-m", "flexjoint_tools.bag_check"]
+    check = [sys.executable, "-m", "flexjoint_bag.bag_check"]
     cli = subprocess.run([*check, str(short), "--samples", str(samples), "--per-sample", *PER_SAMPLE],
                          capture_output=True, text=True)
     assert cli.returncode == 1 and "INCOMPLETE BAG" in cli.stderr and "/flexjoint/reference" in cli.stderr

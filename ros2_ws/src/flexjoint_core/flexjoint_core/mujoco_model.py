@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from numbers import Integral
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -155,7 +156,7 @@ def _positive(field: str, value: object) -> float:
     return x
 
 
-def _numbers(field: str, value: object, count: int) -> tuple[float, ...]:
+def _numbers(field: str, value: Any, count: int) -> tuple[float, ...]:
     accepted = f"{count} finite numbers"
     if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != count:
         raise ConfigError(field, value, accepted)
