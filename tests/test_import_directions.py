@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros2_ws" / "src"
 NODE_PACKAGES = {"flexjoint_plant", "flexjoint_controller"}
 ALLOWED = {
-    "flexjoint_core": set(),
+    "flexjoint_core": {"flexjoint_kernels"},  # the core's own compiled extension (built by setup.sh)
     "flexjoint_ros": {"flexjoint_core", "flexjoint_msgs"},
     "flexjoint_plant": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs"},
     "flexjoint_controller": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs"},
@@ -35,13 +35,14 @@ ALLOWED = {
                         "flexjoint_analysis", *NODE_PACKAGES},
     "flexjoint_tools": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs"},
     # the live view: ROS glue, the core's models, and the bags' message definitions and readers
-    "flexjoint_live": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs", "flexjoint_bag", "flexjoint_analysis"},
+    "flexjoint_live": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs", "flexjoint_bag",
+                       "flexjoint_analysis"},
 }
 # Python module -> the package.xml key that provides it (rosdep keys); ROS packages map to themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
-               "pinocchio": "pinocchio", "eigenpy": "eigenpy"}
+               "pinocchio": "pinocchio", "eigenpy": "eigenpy", "mpl_toolkits": "python3-matplotlib"}
 # no rosdep key (from pip): named in a package.xml comment instead
-PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco", "foxglove", "websockets"}
+PIP_ONLY = {"mcap", "mcap_ros2", "pyinstrument", "mujoco", "foxglove", "websockets", "flexjoint_kernels"}
 
 
 def _python_packages() -> list[Path]:

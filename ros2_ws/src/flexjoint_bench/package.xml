@@ -18,6 +18,10 @@
 
   <test_depend>python3-pytest</test_depend>
 
+  <exec_depend>flexjoint_ros</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>eigenpy</exec_depend>
+
   <export>
     <build_type>ament_python</build_type>
   </export>

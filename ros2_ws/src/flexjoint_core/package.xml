@@ -13,6 +13,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- module mujoco (mujoco_plant.py, PyPI mujoco) has no rosdep key: it comes from pip
        (requirements/python.txt). -->
+  <!-- flexjoint_kernels: the core's compiled extension (ros2_ws/src/flexjoint_kernels), built by scripts/setup.sh into the environment; not a ROS package -->
+
   <export>
     <build_type>ament_python</build_type>
   </export>

@@ -13,7 +13,16 @@
   <exec_depend>flexjoint_ros</exec_depend>
   <exec_depend>flexjoint_bag</exec_depend>
   <exec_depend>flexjoint_analysis</exec_depend>
-  <!-- foxglove-sdk has no rosdep key: it comes from pip (requirements/python.txt). -->
+
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <!-- modules foxglove (PyPI foxglove-sdk) and websockets have no rosdep keys: they come from pip (requirements/python.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

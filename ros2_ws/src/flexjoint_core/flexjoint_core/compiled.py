@@ -13,6 +13,8 @@ or with a map kind the kernels do not implement, raises ConfigError (no silent f
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .command_generator import force_gains, motion_gains
@@ -179,13 +181,11 @@ class CompiledController:
             self._raise(status, k)
         o = out.copy()  # the result's arrays are views of this copy: the kernel's buffer is reused
         scalars = o[self._scalar_block].tolist()  # iterations, residual, saturated, time, 5 parts
+        arrays: dict[str, Any] = {name: o[s] for (name, _), s in zip(_ARRAYS, self._slices, strict=True)}
+        # compute_time_s: the time inside the native call (a caller that times the step overwrites it)
         return StepResult(
-            *[o[s] for s in self._slices],  # StepResult's array fields, in their order
-            int(scalars[0]),
-            scalars[1],
-            scalars[2] != 0.0,
-            scalars[3],
-            dict(zip(_PARTS, scalars[4:], strict=True)),
+            **arrays, iterations=int(scalars[0]), residual=scalars[1], saturated=scalars[2] != 0.0,
+            compute_time_s=scalars[3],
         )
 
     def _raise(self, status: int, k: int) -> None:

@@ -306,7 +306,7 @@ class LoopSupervisor:
             try:
                 if self._reset_reason is not None:
                     restarted = self._restart(state, lam, out)
-                wall0 = time.perf_counter()  # the step is timed here, outside it (ControllerState.compute_time)
+                wall0 = time.perf_counter()  # timed here, outside the step (ControllerState.compute_time)
                 result = self.controller.step(
                     k, k * self._h, state.theta, state.theta_dot, state.psi, state.psi_dot, lam
                 )
