@@ -126,7 +126,7 @@ def test_bad_step_count_refused(bad):
 
 
 def test_fast_path_chosen_by_declared_interface():
-    _, ctrl = _setup()
+    _, ctrl = _setup(implementation="python")  # the Python reference (the compiled one has its own dispatch)
     assert isinstance(ctrl.constraint, AffinePointMap) and isinstance(ctrl.task, AffinePointMap)
     assert ctrl._W is not None
     stacked = ImplicitInverseDynamicsController(
