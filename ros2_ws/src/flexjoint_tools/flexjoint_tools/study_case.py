@@ -1,0 +1,240 @@
+"""One run of the baseline and limits studies, described by a CaseSpec and built from a packaged scenario.
+
+The scenario file (`ideal` by default) gives the robot, the surface, the trajectory and the gains, as for
+`flexjoint_core.simulation.simulate`; the spec changes what the studies sweep: the joint stiffness K and
+damping D of the true robot (and so of the controller's model), the controller (the paper's flexible-joint
+controller or the rigid baseline with link or motor encoders), the sample period, the controller's model
+error, and the plant (eq 30 or MuJoCo with a contact time constant).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "CONTROLLERS",
+    "PLANTS",
+    "Case",
+    "CaseSpec",
+    "build_case",
+    "joint_rate_rad_s",
+    "rk4_substeps",
+    "true_robot_and_pose",
+    "with_joints",
+]
+
+CONTROLLERS = ("flexible", "rigid_link", "rigid_motor")
+PLANTS = ("eq30", "mujoco")
+RK4_STEP_BOUND = 0.5  # largest |eigenvalue| x RK4 substep of the linearised joints (RK4 stable to 2.8)
+RIGID_ALPHA_RAD_S = 50.0  # the baseline's motion bandwidth: the paper's alpha
+RIGID_FORCE_GAIN = 0.5  # the baseline's k_f (docs/rigid_baseline.md)
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """What one run changes from the scenario file.
+
+    Attributes:
+        controller: one of CONTROLLERS.
+        h_s: sample period [s] of plant, controller and trajectory.
+        duration_s: run length [s].
+        stiffness_n_m_rad: K of every joint of the true robot [N m/rad]; None: the robot's own.
+        damping_ratio: D = 2 zeta sqrt(K I) per joint (zeta = 1: a rotor on a fixed link critically damped).
+        mass_scale, stiffness_scale, rotor_inertia_scale: the controller model's error (flexible
+            controller; the rigid one takes mass and rotor scales).
+        integral: the flexible controller's integral terms (3rd-order ITAE sets).
+        plant: one of PLANTS.
+        solref_time_constant_s: MuJoCo contact time constant [s] (None: ContactSettings' default).
+        scenario: packaged scenario name.
+    """
+
+    controller: str = "flexible"
+    h_s: float = 1e-3
+    duration_s: float = 0.6
+    stiffness_n_m_rad: float | None = None
+    damping_ratio: float = 0.0
+    mass_scale: float = 1.0
+    stiffness_scale: float = 1.0
+    rotor_inertia_scale: float = 1.0
+    integral: bool = False
+    plant: str = "eq30"
+    solref_time_constant_s: float | None = None
+    scenario: str = "ideal"
+
+    def __post_init__(self) -> None:
+        from flexjoint_core.exceptions import ConfigError
+
+        if self.controller not in CONTROLLERS:
+            raise ConfigError("controller", self.controller, " | ".join(CONTROLLERS))
+        if self.plant not in PLANTS:
+            raise ConfigError("plant", self.plant, " | ".join(PLANTS))
+        for name in ("h_s", "duration_s", "mass_scale", "stiffness_scale", "rotor_inertia_scale"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ConfigError(name, v, "a finite number > 0")
+        k = self.stiffness_n_m_rad
+        if k is not None and not (math.isfinite(k) and k > 0):
+            raise ConfigError("stiffness_n_m_rad", k, "a finite number > 0 [N m/rad], or None")
+        if not (math.isfinite(self.damping_ratio) and self.damping_ratio >= 0):
+            raise ConfigError("damping_ratio", self.damping_ratio, "a finite number >= 0")
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class Case:
+    """A built run: plant (at sample 0), controller, the true task and robot, the number of samples."""
+
+    plant: Any
+    controller: Any
+    task: Any
+    robot: Any
+    steps: int
+    substeps: int
+
+
+def with_joints(robot, *, stiffness=None, damping=None):
+    """The robot with every joint's K [N m/rad] and/or D [N m s/rad] replaced (scalars or (n,) arrays)."""
+    from flexjoint_core.robot_model import RobotModel
+
+    flex = robot.flexibility
+    changes = {}
+    if stiffness is not None:
+        changes["stiffness"] = np.broadcast_to(np.asarray(stiffness, float), flex.stiffness.shape).copy()
+    if damping is not None:
+        changes["damping"] = np.broadcast_to(np.asarray(damping, float), flex.damping.shape).copy()
+    flex = dataclasses.replace(flex, **changes)
+    return RobotModel(robot.pin_model, flex, robot.end_effector_frame, initial_pose=robot.initial_pose)
+
+
+def joint_rate_rad_s(robot, theta: np.ndarray, *, damped: bool = True) -> float:
+    """Largest |eigenvalue| [rad/s] of the joints linearised at theta (links M(theta), rotors I, springs K,
+    dampers D and D^r unless damped=False; unconstrained, at rest). Undamped: the highest joint-mode
+    natural frequency."""
+    n = robot.n
+    mass = np.zeros((2 * n, 2 * n))
+    mass[:n, :n] = robot.mass_matrix(theta)
+    mass[n:, n:] = np.diag(robot.I_r)
+    couple = np.block([[np.eye(n), -np.eye(n)], [-np.eye(n), np.eye(n)]])
+    stiff = couple * np.concatenate([robot.K, robot.K])[:, None]
+    damp = couple * np.concatenate([robot.D, robot.D])[:, None]
+    damp[n:, n:] += np.diag(robot.D_r)
+    a = np.zeros((4 * n, 4 * n))
+    a[: 2 * n, 2 * n :] = np.eye(2 * n)
+    a[2 * n :, : 2 * n] = -np.linalg.solve(mass, stiff)
+    if damped:
+        a[2 * n :, 2 * n :] = -np.linalg.solve(mass, damp)
+    return float(np.max(np.abs(np.linalg.eigvals(a))))
+
+
+def rk4_substeps(robot, theta: np.ndarray, h_s: float, minimum: int = 4) -> int:
+    """RK4 substeps per sample for the eq-(30) plant: joint_rate_rad_s x substep <= RK4_STEP_BOUND. At the
+    paper's K the bound gives fewer than `minimum` (the scenario's 4, which simulate() uses)."""
+    return max(minimum, math.ceil(h_s * joint_rate_rad_s(robot, theta) / RK4_STEP_BOUND))
+
+
+def true_robot_and_pose(spec: CaseSpec):
+    """The true robot of `spec` (K and D applied) and its initial pose theta_0 [rad]."""
+    from flexjoint_core.assembly import initial_pose
+
+    pp = _params(spec)["flexjoint_plant"]
+    robot = _true_robot(spec, pp)
+    return robot, initial_pose(pp, robot)
+
+
+def _params(spec: CaseSpec):
+    from flexjoint_core.simulation import load_params
+
+    h = spec.h_s
+    return load_params(
+        spec.scenario,
+        {
+            "/**": {"h_s": h, "duration_s": spec.duration_s},
+            "flexjoint_controller": {
+                "gains.integral": spec.integral,
+                "model_error.mass_scale": spec.mass_scale,
+                "model_error.stiffness_scale": spec.stiffness_scale,
+                "model_error.rotor_inertia_scale": spec.rotor_inertia_scale,
+            },
+        },
+    )
+
+
+def _true_robot(spec: CaseSpec, pp):
+    from flexjoint_core.assembly import build_robot
+
+    robot = build_robot(pp)
+    k = robot.K if spec.stiffness_n_m_rad is None else np.full(robot.n, spec.stiffness_n_m_rad)
+    d = 2.0 * spec.damping_ratio * np.sqrt(k * robot.I_r) if spec.damping_ratio else robot.D
+    return with_joints(robot, stiffness=k, damping=d)
+
+
+def build_case(spec: CaseSpec) -> Case:
+    """Plant, controller and the true task for `spec` (see CaseSpec)."""
+    from flexjoint_core.assembly import (
+        build_gains,
+        build_robot,
+        build_surface,
+        build_trajectory,
+        initial_pose,
+        initial_state,
+    )
+    from flexjoint_core.controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
+    from flexjoint_core.plant import FlexJointPlant
+    from flexjoint_core.rigid_controller import RigidControllerConfig, RigidHybridController
+    from flexjoint_core.sampled_plant import Eq30Plant
+
+    params = _params(spec)
+    pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
+    robot = _true_robot(spec, pp)
+    theta0 = initial_pose(pp, robot)
+    constraint, task = build_surface(pp, robot, theta0)
+    state0 = initial_state(robot, constraint, task, theta0)
+    substeps = rk4_substeps(robot, theta0, spec.h_s, minimum=pp["substeps"])
+    if spec.plant == "eq30":
+        plant = Eq30Plant(FlexJointPlant(robot, constraint, h_s=spec.h_s, substeps=substeps), state0)
+    else:
+        from flexjoint_core.mujoco_model import ContactSettings
+        from flexjoint_core.mujoco_plant import MujocoPlant
+
+        settings = ContactSettings()
+        if spec.solref_time_constant_s is not None:
+            settings = dataclasses.replace(settings, solref=(spec.solref_time_constant_s, settings.solref[1]))
+            settings = ContactSettings(**dataclasses.asdict(settings))  # validated again
+        plant = MujocoPlant.on_plane(robot, constraint, spec.h_s, state0, settings)
+        substeps = round(spec.h_s / settings.timestep_s)
+    trajectory = build_trajectory(tp, force_dim=constraint.m)
+    model = build_robot(
+        cp,
+        mass_scale=spec.mass_scale,
+        stiffness_scale=1.0,
+        rotor_inertia_scale=spec.rotor_inertia_scale,
+    )
+    model = with_joints(model, stiffness=robot.K * spec.stiffness_scale, damping=robot.D)
+    m_constraint, m_task = build_surface(cp, model, theta0)
+    if spec.controller == "flexible":
+        config = ControllerConfig(
+            h_s=spec.h_s,
+            gains=build_gains(cp, m_task.dim, m_constraint.m),
+            force_source=ForceSource.parse(cp["force_source"]),
+            tolerance=cp["tolerance"],
+            max_iterations=cp["max_iterations"],
+            warm_start=cp["warm_start"],
+        )
+        controller = ImplicitInverseDynamicsController(model, m_constraint, m_task, trajectory, config)
+    else:
+        rigid = RigidControllerConfig(
+            h_s=spec.h_s,
+            alpha_rad_s=RIGID_ALPHA_RAD_S,
+            force_gain=RIGID_FORCE_GAIN,
+            feedback="link" if spec.controller == "rigid_link" else "motor",
+        )
+        controller = RigidHybridController(model, m_constraint, m_task, trajectory, rigid)
+    steps = int(round(spec.duration_s / spec.h_s)) + 1
+    return Case(plant, controller, task, robot, steps, substeps)

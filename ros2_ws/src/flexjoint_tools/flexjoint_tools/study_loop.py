@@ -1,0 +1,197 @@
+"""The closed loop of the baseline and limits studies: a controller (reset/step) and a SampledPlant, with a
+sensor hook and a measurement delay, stopped at the first failure.
+
+Sample k (simulate()'s order): the plant's state at t_k and its true contact force lambda_k pass through
+`measure` (the sensors: identity, or noise), then through a delay line of `delay_samples` samples; the
+controller gets the delayed, measured values and returns T_{k+1}, which the plant holds over [t_k, t_k+1].
+With `measure=None` and `delay_samples=0` this is `flexjoint_core.simulation.simulate`'s loop (the tests
+check the equality to round-off), so it is a drop-in for the core's `closed_loop.run_closed_loop` when that
+lands (same hooks).
+
+Errors are those of the true plant, not of the measurements: the position error ||y^d(t_k) - y(theta_k)||
+with y from the plant's true link angles, the force error |lambda^d(t_k) - lambda_k| of its true force.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LoopResult", "Measurement", "Targets", "run_loop"]
+
+# measure(k, state, lambda_k) -> (theta, theta_dot, psi, psi_dot, lambda) as the sensors give them
+Measurement = Callable[
+    [int, Any, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+]
+
+DIVERGENCE_M = 0.1  # |y^d - y| beyond which a run has lost the motion [m] (as the sampling study)
+DIVERGENCE_N = 100.0  # |lambda^d - lambda| beyond which it has lost the force [N] (2x the 50 N plateau)
+TORQUE_LOST_NM = 1e4  # |T| beyond which it has lost stability [N m] (the paper's torques: < 300 N m)
+
+
+@dataclass(frozen=True)
+class Targets:
+    """The paper's example targets the studies check (the report's window: t >= 0.15 s, after the force
+    rise and the removal of the 4 cm initial offset).
+
+    Attributes:
+        position_error_m: max ||y^d - y|| over the window [m].
+        force_error_n: max |lambda^d - lambda| over the window [N].
+        window_start_s: start of the window [s].
+    """
+
+    position_error_m: float = 1e-3
+    force_error_n: float = 1.0
+    window_start_s: float = 0.15
+
+    def describe(self) -> str:
+        return (
+            f"max ||y^d - y|| <= {1e3 * self.position_error_m:g} mm and max |lambda^d - lambda| <= "
+            f"{self.force_error_n:g} N over t >= {self.window_start_s:g} s, the run completed (stable)"
+        )
+
+
+@dataclass
+class LoopResult:
+    """Per-sample histories up to the end or the failure (rows after a failure are NaN)."""
+
+    t_s: np.ndarray
+    theta: np.ndarray
+    psi: np.ndarray
+    torque: np.ndarray
+    lambda_true: np.ndarray
+    position_error_m: np.ndarray
+    force_error_n: np.ndarray
+    iterations: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    failure_step: int | None = None
+    wall_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self, targets: Targets) -> dict[str, Any]:
+        """JSON-ready maxima over the targets' window and over the whole run, and the verdicts."""
+        done = np.isfinite(self.position_error_m)
+        win = done & (self.t_s >= targets.window_start_s)
+
+        def peak(x: np.ndarray, mask: np.ndarray) -> float | None:
+            return float(np.max(x[mask])) if mask.any() else None
+
+        e, ef = peak(self.position_error_m, win), peak(self.force_error_n, win)
+        stable = self.status == "ok"
+        meets = stable and e is not None and e <= targets.position_error_m and ef <= targets.force_error_n
+        torque = np.abs(self.torque[done])
+        return {
+            "status": self.status,
+            "message": self.message,
+            "failure_time_s": None if self.failure_step is None else float(self.t_s[self.failure_step]),
+            "stable": stable,
+            "meets_targets": bool(meets),
+            "max_position_error_m": e,
+            "max_force_error_n": ef,
+            "max_position_error_all_m": peak(self.position_error_m, done),
+            "max_force_error_all_n": peak(self.force_error_n, done),
+            "max_abs_torque_nm": float(torque.max()) if torque.size else None,
+            "iterations_max": int(self.iterations[done].max()) if done.any() else 0,
+            "samples": int(done.sum()),
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+def run_loop(
+    plant,
+    controller,
+    steps: int,
+    *,
+    task,
+    robot,
+    measure: Measurement | None = None,
+    delay_samples: int = 0,
+) -> LoopResult:
+    """Run `steps` samples of controller and plant; stop at the first failure (see the module docstring).
+
+    Args:
+        plant: a SampledPlant at sample 0.
+        controller: reset/step (ImplicitInverseDynamicsController or RigidHybridController).
+        steps: samples k = 0..steps-1.
+        task, robot: the true task map and robot, for the true y(theta_k).
+        measure: the sensors (None: exact).
+        delay_samples: samples between a measurement and the controller step that uses it (>= 0).
+
+    A failure (LoopResult.status): convergence_error (eq 29), non_finite (a ValueError of the controller or
+    the plant, a RuntimeError of MuJoCo), position_lost (|y^d - y| > DIVERGENCE_M), force_lost
+    (|lambda^d - lambda| > DIVERGENCE_N) or torque_limit (|T| > TORQUE_LOST_NM); "ok" otherwise.
+    """
+    from flexjoint_core.exceptions import ConfigError, ConvergenceError
+    from flexjoint_core.surfaces import MapTerms
+
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int) or delay_samples < 0:
+        raise ConfigError("delay_samples", delay_samples, "an integer >= 0")
+    n, m = plant.n, plant.m
+    h = plant.h_s
+    out = LoopResult(
+        t_s=np.arange(steps) * h,
+        theta=np.full((steps, n), np.nan),
+        psi=np.full((steps, n), np.nan),
+        torque=np.full((steps, n), np.nan),
+        lambda_true=np.full((steps, m), np.nan),
+        position_error_m=np.full(steps, np.nan),
+        force_error_n=np.full(steps, np.nan),
+        iterations=np.zeros(steps, dtype=np.int32),
+    )
+    y_terms = MapTerms.empty(task.dim, robot.n)
+    line: deque = deque(maxlen=delay_samples + 1)
+    wall0 = time.perf_counter()
+    s = plant.state
+    lam0 = plant.contact_force()
+    first = measure(0, s, lam0) if measure else (s.theta, s.theta_dot, s.psi, s.psi_dot, lam0)
+    controller.reset(s.t_s, first[0], first[1], first[4])
+
+    def fail(k: int, status: str, message: str) -> LoopResult:
+        out.status, out.message, out.failure_step = status, message, k
+        out.position_error_m[k:] = np.nan
+        out.force_error_n[k:] = np.nan
+        out.wall_time_s = time.perf_counter() - wall0
+        return out
+
+    for k in range(steps):
+        s = plant.state
+        lam = np.array(plant.contact_force(), dtype=float)
+        sensed = measure(k, s, lam) if measure else (s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
+        line.append(sensed)
+        theta_m, theta_dot_m, psi_m, psi_dot_m, lam_m = line[0]  # the oldest: delay_samples ago
+        try:
+            res = controller.step(k, s.t_s, theta_m, theta_dot_m, psi_m, psi_dot_m, lam_m)
+        except ConvergenceError as exc:
+            return fail(k, "convergence_error", str(exc))
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            return fail(k, "non_finite", str(exc))
+        kin = robot.point_kinematics(s.theta, s.theta_dot)
+        y_true = task.evaluate(kin, s.t_s, y_terms).value
+        e = float(np.linalg.norm(res.y_desired - y_true))
+        ef = float(np.linalg.norm(res.lambda_desired - lam))
+        out.theta[k], out.psi[k], out.torque[k], out.lambda_true[k] = s.theta, s.psi, res.torque, lam
+        out.position_error_m[k], out.force_error_n[k] = e, ef
+        out.iterations[k] = res.iterations
+        t_max = float(np.max(np.abs(res.torque)))
+        if not (math.isfinite(e) and math.isfinite(ef) and math.isfinite(t_max)):
+            return fail(k, "non_finite", f"non-finite value at step {k}")
+        if t_max > TORQUE_LOST_NM:
+            return fail(k, "torque_limit", f"|T| = {t_max:.3g} N m > {TORQUE_LOST_NM:g} N m at step {k}")
+        if e > DIVERGENCE_M:
+            return fail(k, "position_lost", f"|y^d - y| = {e:.3g} m > {DIVERGENCE_M:g} m at step {k}")
+        if ef > DIVERGENCE_N:
+            return fail(k, "force_lost", f"|lambda^d - lambda| = {ef:.3g} N > {DIVERGENCE_N:g} N at step {k}")
+        if k + 1 < steps:
+            try:
+                plant.hold(res.torque)
+            except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
+                return fail(k + 1, "non_finite", f"plant: {exc}")
+    out.wall_time_s = time.perf_counter() - wall0
+    return out
