@@ -47,14 +47,14 @@ class _Spy:
 
 @pytest.mark.parametrize("delay", [0, 1, 3])
 def test_a_delay_of_d_samples_feeds_the_measurement_of_sample_k_minus_d(delay):
-    case = build_case(CaseSpec(duration_s=0.02))
+    case = build_case(CaseSpec(duration_s=0.01))  # 11 samples: before a delayed loop fails (from 21 ms)
     spy = _Spy(case.controller)
     out = run_loop(case.plant, spy, case.steps, task=case.task, robot=case.robot, delay_samples=delay)
-    assert out.status == "ok"
+    assert out.status == "ok" and len(spy.seen) == case.steps
     for k, seen in enumerate(spy.seen):
         assert np.array_equal(seen, out.theta[max(k - delay, 0)])  # before sample d: sample 0's
     if delay:
-        exact = _run(duration_s=0.02)
+        exact = _run(duration_s=0.01)
         assert np.abs(exact.torque[delay:] - out.torque[delay:]).max() > 1e-3
 
 

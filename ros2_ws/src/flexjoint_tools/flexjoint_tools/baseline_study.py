@@ -172,7 +172,7 @@ def markdown(study: dict[str, Any]) -> str:
 
 
 def plot_study(study: dict[str, Any], path: Path) -> Path:
-    """Errors and torque against K per controller and damping (x: unstable), and the h needed."""
+    """Errors and torque against K per controller and damping (x: failed), and the h needed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -244,7 +244,7 @@ def plot_study(study: dict[str, Any], path: Path) -> Path:
     ax.set_ylabel("h [ms]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.suptitle("Rigid baseline vs the flexible-joint controller on the eq-(30) plant (x: unstable)")
+    fig.suptitle("Rigid baseline vs the flexible-joint controller on the eq-(30) plant (x: failed)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

@@ -161,7 +161,7 @@ def markdown(study: dict[str, Any]) -> str:
         f"Targets: {study['targets']}. Runs of {study['duration_s']:g} s of the `ideal` scenario.",
         "",
         "| sweep | values | largest meeting targets | errors there (mm, N) | first missing | "
-        "largest stable | first unstable |",
+        "largest completing (stable) | first failing |",
         "|---|---|---|---|---|---|---|",
     ]
     for s in study["sweeps"]:
@@ -192,7 +192,7 @@ def markdown(study: dict[str, Any]) -> str:
 
 
 def plot_study(study: dict[str, Any], path: Path) -> Path:
-    """Per sweep (one panel each): max position and force errors against the swept value; x: unstable."""
+    """Per sweep (one panel each): max position and force errors against the swept value; x: failed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -239,7 +239,7 @@ def plot_study(study: dict[str, Any], path: Path) -> Path:
         ax.axis("off")
     axes[0, 0].legend(fontsize=6)
     fig.suptitle(
-        "max errors for t ≥ 0.15 s against each swept quantity (dotted: the 1 mm / 1 N targets; x: unstable)",
+        "max errors for t ≥ 0.15 s against each swept quantity (dotted: the 1 mm / 1 N targets; x: failed)",
         fontsize=9,
     )
     fig.tight_layout()

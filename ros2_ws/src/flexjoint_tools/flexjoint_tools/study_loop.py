@@ -113,6 +113,9 @@ def run_loop(
     robot,
     measure: Measurement | None = None,
     delay_samples: int = 0,
+    divergence_m: float = DIVERGENCE_M,
+    divergence_n: float = DIVERGENCE_N,
+    torque_lost_nm: float = TORQUE_LOST_NM,
 ) -> LoopResult:
     """Run `steps` samples of controller and plant; stop at the first failure (see the module docstring).
 
@@ -123,10 +126,11 @@ def run_loop(
         task, robot: the true task map and robot, for the true y(theta_k).
         measure: the sensors (None: exact).
         delay_samples: samples between a measurement and the controller step that uses it (>= 0).
+        divergence_m, divergence_n, torque_lost_nm: the failure thresholds below [m, N, N m].
 
     A failure (LoopResult.status): convergence_error (eq 29), non_finite (a ValueError of the controller or
-    the plant, a RuntimeError of MuJoCo), position_lost (|y^d - y| > DIVERGENCE_M), force_lost
-    (|lambda^d - lambda| > DIVERGENCE_N) or torque_limit (|T| > TORQUE_LOST_NM); "ok" otherwise.
+    the plant, a RuntimeError of MuJoCo), position_lost (|y^d - y| > divergence_m), force_lost
+    (|lambda^d - lambda| > divergence_n) or torque_limit (|T| > torque_lost_nm); "ok" otherwise.
     """
     from flexjoint_core.exceptions import ConfigError, ConvergenceError
     from flexjoint_core.surfaces import MapTerms
@@ -182,12 +186,12 @@ def run_loop(
         t_max = float(np.max(np.abs(res.torque)))
         if not (math.isfinite(e) and math.isfinite(ef) and math.isfinite(t_max)):
             return fail(k, "non_finite", f"non-finite value at step {k}")
-        if t_max > TORQUE_LOST_NM:
-            return fail(k, "torque_limit", f"|T| = {t_max:.3g} N m > {TORQUE_LOST_NM:g} N m at step {k}")
-        if e > DIVERGENCE_M:
-            return fail(k, "position_lost", f"|y^d - y| = {e:.3g} m > {DIVERGENCE_M:g} m at step {k}")
-        if ef > DIVERGENCE_N:
-            return fail(k, "force_lost", f"|lambda^d - lambda| = {ef:.3g} N > {DIVERGENCE_N:g} N at step {k}")
+        if t_max > torque_lost_nm:
+            return fail(k, "torque_limit", f"|T| = {t_max:.3g} N m > {torque_lost_nm:g} N m at step {k}")
+        if e > divergence_m:
+            return fail(k, "position_lost", f"|y^d - y| = {e:.3g} m > {divergence_m:g} m at step {k}")
+        if ef > divergence_n:
+            return fail(k, "force_lost", f"|lambda^d - lambda| = {ef:.3g} N > {divergence_n:g} N at step {k}")
         if k + 1 < steps:
             try:
                 plant.hold(res.torque)
