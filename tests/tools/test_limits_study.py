@@ -122,6 +122,9 @@ def test_bad_sweep_inputs_are_refused():
     with pytest.raises(ConfigError) as err:
         limits_study.jobs_of(limits_study.Sweep("wind_speed", "m/s", (1.0,), ""))
     assert err.value.field == "sweep"
+    with pytest.raises(ConfigError) as err:  # MuJoCo would clamp a time constant below 2 timesteps
+        build_case(CaseSpec(plant="mujoco", solref_time_constant_s=1e-4))
+    assert err.value.field == "solref"
     case = build_case(CaseSpec(duration_s=0.01))
     with pytest.raises(ConfigError) as err:
         run_loop(case.plant, case.controller, case.steps, task=case.task, robot=case.robot, delay_samples=-1)

@@ -205,8 +205,8 @@ def build_case(spec: CaseSpec) -> Case:
 
         settings = ContactSettings()
         if spec.solref_time_constant_s is not None:
-            settings = dataclasses.replace(settings, solref=(spec.solref_time_constant_s, settings.solref[1]))
-            settings = ContactSettings(**dataclasses.asdict(settings))  # validated again
+            tc = spec.solref_time_constant_s  # replace() validates: refused below 2 timesteps
+            settings = dataclasses.replace(settings, solref=(tc, settings.solref[1]))
         plant = MujocoPlant.on_plane(robot, constraint, spec.h_s, state0, settings)
         substeps = round(spec.h_s / settings.timestep_s)
     trajectory = build_trajectory(tp, force_dim=constraint.m)
