@@ -39,7 +39,7 @@ def test_rk4_substeps_keep_the_papers_four_and_grow_with_the_joint_frequency():
 
 def test_stiffer_damped_joints_bring_the_rigid_controller_towards_rigid_behaviour():
     """zeta = 1: the rigid model's error is the joint compliance; as K grows the force error falls (and the
-    run stays stable). Seen (0.3 s): K 5e3 -> 1e5: force error 8.2 -> 1.6 N (0.6 s runs)."""
+    run stays stable). Seen (0.3 s runs): K 5e3 -> 1e5: 0.43 -> 0.14 mm, 8.1 -> 1.6 N."""
     runs = [
         run_job(
             Job(CaseSpec(controller="rigid_link", stiffness_n_m_rad=k, damping_ratio=1.0, duration_s=0.3))
