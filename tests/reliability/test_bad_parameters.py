@@ -20,16 +20,17 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 
-from flexjoint_controller import topics
 from flexjoint_core.assembly import DEFAULT_FLEXIBILITY
 from flexjoint_core.simulation import scenario_path
 from flexjoint_msgs.msg import FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
+from flexjoint_ros import topics
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 PARALLEL = 4
-EXIT_WITHIN_S = 10.0  # measured ~0.7 s each alone; generous for a loaded 2-core machine
+EXIT_WITHIN_S = 120.0  # a node still running then is killed (the case fails); measured ~0.7 s alone,
+#                        10+ s on a 2-core machine at load 17 (the imports)
 NODES = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",
          "trajectory_node": "flexjoint_trajectory"}
 PKG = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",
@@ -93,7 +94,7 @@ CASES = {
     "plant_flexibility_missing_joint": ("plant_node", "robot.flexibility_path:={missing_joint3}",
                                         "robot.flexibility_path[joints.joint3]", "for every URDF joint"),
     "plant_urdf_missing": ("plant_node", "robot.urdf_path:=/nonexistent/robot.urdf", "robot.urdf_path",
-                           "an existing URDF file"),
+                           "an existing file (looked for /nonexistent/robot.urdf)"),  # robot_files.resolve
     "plant_pose_length_mismatch": ("plant_node", "initial_pose_deg:=[-30.0,120.0]", "initial_pose_deg",
                                    "3 finite angles"),
     "plant_pose_off_surface": ("plant_node", "constraint.offset_m:=0.5", "initial_pose_deg",
@@ -215,6 +216,6 @@ def test_bad_parameter_exits_at_start_with_one_line(results, case):
     accepted_part = line.split("; accepted: ", 1)[1]
     assert accepted in accepted_part, line
     assert "Traceback" not in stderr and stdout == ""
-    assert elapsed < EXIT_WITHIN_S
+    assert elapsed < EXIT_WITHIN_S, (case, elapsed)  # it exited by itself, before the kill
     assert heard == [], f"a refused node published: {heard}"
     print(f"\n{case} ({elapsed:.2f} s): {line}")

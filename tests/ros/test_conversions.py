@@ -1,4 +1,4 @@
-"""flexjoint_controller.conversions (numpy <-> messages) and node_parameters (declaration from the core's
+"""flexjoint_ros.conversions (numpy <-> messages) and node_parameters (declaration from the core's
 tables): pure functions, checked for exact round trips and for the errors they name."""
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from flexjoint_controller import conversions
-from flexjoint_controller.node_parameters import declare_and_validate, descriptor
 from flexjoint_core import parameters
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_msgs.msg import FlexJointState
+from flexjoint_ros import conversions, diagnostics
+from flexjoint_ros.parameters import declare_and_validate, descriptor
 
 RNG = np.random.default_rng(7)
 
@@ -41,7 +41,12 @@ def test_flexjoint_state_round_trip_is_exact():
     for got, want in zip(conversions.flexjoint_state_arrays(back), (theta, theta_dot, psi, psi_dot, lam),
                          strict=True):
         np.testing.assert_array_equal(got, want)
-    conversions.check_flexjoint_state(back, 3, 1)
+    assert conversions.held_torque(back) is None  # not reported
+    torque = RNG.normal(size=3)
+    with_torque = conversions.flexjoint_state_msg(1, 1_000_000, theta, theta_dot, psi, psi_dot, lam,
+                                                  torque=torque)
+    back = deserialize_message(serialize_message(with_torque), FlexJointState)
+    np.testing.assert_array_equal(conversions.held_torque(back), torque)
 
 
 def test_a_preallocated_message_is_refilled():
@@ -49,16 +54,6 @@ def test_a_preallocated_message_is_refilled():
     a = conversions.flexjoint_state_msg(0, 0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), [0.0], out)
     b = conversions.flexjoint_state_msg(1, 10, np.ones(3), np.ones(3), np.ones(3), np.ones(3), [1.0], out)
     assert a is b is out and out.step == 1 and list(out.theta) == [1.0, 1.0, 1.0]
-
-
-def test_check_flexjoint_state_names_the_bad_field():
-    z = np.zeros(3)
-    msg = conversions.flexjoint_state_msg(0, 0, [0.0, math.nan, 0.0], z, z, z, [0.0])
-    with pytest.raises(ValueError, match=r"FlexJointState\.theta: need 3 finite"):
-        conversions.check_flexjoint_state(msg, 3, 1)
-    msg = conversions.flexjoint_state_msg(0, 0, np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), [0.0])
-    with pytest.raises(ValueError, match=r"FlexJointState\.theta_dot"):
-        conversions.check_flexjoint_state(msg, 3, 1)
 
 
 def test_torque_command_round_trip_and_refusals():
@@ -118,11 +113,35 @@ def test_reference_takes_the_rows_it_needs():
 
 
 def test_diagnostics_message():
-    msg = conversions.diagnostics_msg(conversions.clock_msg(0).clock, "node", "hw", DiagnosticStatus.WARN,
-                                      "holding", {"samples": 3, "last error": ""})
+    msg = diagnostics.diagnostics_msg(conversions.clock_msg(0).clock, "node", DiagnosticStatus.WARN,
+                                      "holding", {"samples": 3, "last error": ""}, hardware_id="hw")
     (status,) = msg.status
     assert status.level == DiagnosticStatus.WARN and status.name == "node" and status.hardware_id == "hw"
     assert [(kv.key, kv.value) for kv in status.values] == [("samples", "3"), ("last error", "")]
+
+
+def test_diagnostics_level_of_the_core_levels_is_the_diagnostic_status_level():
+    from flexjoint_core.supervision_outcome import Level
+
+    stamp = conversions.clock_msg(0).clock
+    for core, ros in ((Level.OK, DiagnosticStatus.OK), (Level.WARN, DiagnosticStatus.WARN),
+                      (Level.ERROR, DiagnosticStatus.ERROR)):
+        (status,) = diagnostics.diagnostics_msg(stamp, "node", core, "m", {}).status
+        assert status.level == ros and status.hardware_id == "flexjoint"
+
+
+def test_torque_command_mode_answer_and_hold():
+    from flexjoint_msgs.msg import TorqueCommand
+
+    stamp = conversions.clock_msg(4_000_000).clock
+    answer = conversions.torque_command_msg(4, stamp, np.array([1.0, -2.0, 3.0]))
+    hold = conversions.torque_command_msg(4, stamp, np.array([0.5, 0.0, -0.5]), holding=True)
+    assert (answer.mode, hold.mode) == (TorqueCommand.MODE_ANSWER, TorqueCommand.MODE_HOLD) == (0, 1)
+    assert not conversions.is_holding_command(answer) and conversions.is_holding_command(hold)
+    back = deserialize_message(serialize_message(hold), TorqueCommand)
+    assert conversions.is_holding_command(back) and list(back.torque) == [0.5, 0.0, -0.5]
+    reused = conversions.torque_command_msg(5, stamp, np.zeros(3), hold)  # a preallocated one is reset
+    assert reused.mode == TorqueCommand.MODE_ANSWER and reused.header.frame_id == ""
 
 
 # ------------------------------------------------------------------------------------ parameters

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .compiled import CompiledController, make_controller
+from .compiled_plant import make_plant
 from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
 from .exceptions import ConfigError
 from .gains import Gains
@@ -192,11 +194,18 @@ class PlantSetup:
     task: Any
 
 
-def build_plant(params: dict[str, Any]) -> PlantSetup:
-    robot = build_robot(params)
+def build_plant(params: dict[str, Any], robot: RobotModel | None = None) -> PlantSetup:
+    """The plant of `params`; `robot`: the true robot built already (build_robot(params)), else built here."""
+    robot = build_robot(params) if robot is None else robot
     theta0 = initial_pose(params, robot)
     constraint, task = build_surface(params, robot, theta0)
-    plant = FlexJointPlant(robot, constraint, h_s=params["h_s"], substeps=params["substeps"])
+    plant = make_plant(
+        robot,
+        constraint,
+        h_s=params["h_s"],
+        substeps=params["substeps"],
+        implementation=params["implementation"],
+    )
     return PlantSetup(robot, plant, initial_state(robot, constraint, task, theta0), constraint, task)
 
 
@@ -217,15 +226,31 @@ def initial_state(robot: RobotModel, constraint, task, theta0: np.ndarray) -> Pl
     return PlantState(state.theta, theta_dot, psi, theta_dot.copy(), 0.0, 0)
 
 
-def build_controller(
-    params: dict[str, Any], trajectory: HybridTrajectory
-) -> ImplicitInverseDynamicsController:
-    model = build_robot(
+@dataclass(frozen=True)
+class ControllerParts:
+    """What a controller is built from, except its trajectory: built once per configuration, so that a new
+    trajectory builds only the controller object (no URDF parsed again)."""
+
+    model: RobotModel  # the controller's model (with its model error)
+    constraint: Any
+    task: Any
+    config: ControllerConfig
+    theta0: np.ndarray  # the initial pose [rad]
+
+
+def build_controller_model(params: dict[str, Any]) -> RobotModel:
+    """The controller's robot model: the robot files with the model_error.* scales."""
+    return build_robot(
         params,
         mass_scale=params["model_error.mass_scale"],
         stiffness_scale=params["model_error.stiffness_scale"],
         rotor_inertia_scale=params["model_error.rotor_inertia_scale"],
     )
+
+
+def build_controller_parts(params: dict[str, Any], model: RobotModel | None = None) -> ControllerParts:
+    """Model (build_controller_model unless given), surface, gains and config of the controller."""
+    model = build_controller_model(params) if model is None else model
     theta0 = initial_pose(params, model)
     constraint, task = build_surface(params, model, theta0)
     gains = build_gains(params, task.dim, constraint.m)
@@ -240,5 +265,15 @@ def build_controller(
         max_iterations=params["max_iterations"],
         torque_limit_nm=None if all(math.isinf(v) for v in limit) else tuple(limit),
         warm_start=params["warm_start"],
+        iteration=params["iteration"],
     )
-    return ImplicitInverseDynamicsController(model, constraint, task, trajectory, config)
+    return ControllerParts(model, constraint, task, config, theta0)
+
+
+def build_controller(
+    params: dict[str, Any], trajectory: HybridTrajectory, parts: ControllerParts | None = None
+) -> ImplicitInverseDynamicsController | CompiledController:
+    """The controller of `params` tracking `trajectory`; `parts`: built already (build_controller_parts)."""
+    parts = build_controller_parts(params) if parts is None else parts
+    p = parts
+    return make_controller(p.model, p.constraint, p.task, trajectory, p.config, params["implementation"])
