@@ -27,7 +27,7 @@ live: setup
 	@$(ENV) && cd $(ROOT) && python -m flexjoint_live.run_live $(LIVE_ARGS)
 
 bench: setup
-	@$(ENV) && python -m flexjoint_tools.bench
+	@$(ENV) && python -m flexjoint_bench.bench
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log ros2_ws/.build-stamp results

@@ -31,6 +31,7 @@ from .surfaces import (
     PlaneCoordinatesTask,
     SphereConstraint,
     StackedTask,
+    TaskModel,
 )
 
 __all__ = [
@@ -55,6 +56,8 @@ def tangent_basis(normal: np.ndarray) -> np.ndarray:
         if np.linalg.norm(v) > 1e-6:
             t1 = v / np.linalg.norm(v)
             break
+    if t1 is None:
+        raise ConfigError("constraint.normal", np.asarray(normal).tolist(), "a nonzero normal")
     t2 = np.cross(normal, t1)
     t2 /= np.linalg.norm(t2)
     return np.column_stack([t1, t2])
@@ -149,7 +152,7 @@ def build_task(params: dict[str, Any], robot: RobotModel, m: int, kin0: PointKin
     kinds = params["task.coordinates"]
     if len(set(kinds)) != len(kinds):
         raise ConfigError("task.coordinates", kinds, "each of plane, orientation, joints at most once")
-    parts = []
+    parts: list[TaskModel] = []
     for kind in kinds:
         if kind == "plane":
             parts.append(_plane_task(params))
