@@ -1,16 +1,16 @@
-"""The studies' closed loop and the rigid-baseline sweep (flexjoint_tools.study_loop, study_case,
+"""The studies' closed loop and the rigid-baseline sweep (flexjoint_analysis.study_loop, study_case,
 baseline_study): the loop is simulate()'s, the sweep's structure, and what stiff joints do to the rigid
 controller."""
 
 import numpy as np
 import pytest
 
+from flexjoint_analysis import baseline_study
+from flexjoint_analysis.study_case import CaseSpec, build_case, rk4_substeps, true_robot_and_pose
+from flexjoint_analysis.study_loop import Targets, run_loop
+from flexjoint_analysis.study_runner import Job, run_job
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.simulation import simulate
-from flexjoint_tools import baseline_study
-from flexjoint_tools.study_case import CaseSpec, build_case, rk4_substeps, true_robot_and_pose
-from flexjoint_tools.study_loop import Targets, run_loop
-from flexjoint_tools.study_runner import Job, run_job
 
 
 def test_the_study_loop_without_noise_or_delay_reproduces_simulate():

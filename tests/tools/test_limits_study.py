@@ -1,14 +1,14 @@
-"""Where the method breaks (flexjoint_tools.limits_study): the sensor and delay hooks of the studies' loop,
+"""Where the method breaks (flexjoint_analysis.limits_study): the sensor and delay hooks of the studies' loop,
 the limit bookkeeping, and the study's structure on a tiny grid."""
 
 import numpy as np
 import pytest
 
+from flexjoint_analysis import limits_study
+from flexjoint_analysis.study_case import CaseSpec, build_case
+from flexjoint_analysis.study_loop import run_loop
+from flexjoint_analysis.study_runner import Job, SensorNoise, largest_passing, run_job, run_jobs
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_tools import limits_study
-from flexjoint_tools.study_case import CaseSpec, build_case
-from flexjoint_tools.study_loop import run_loop
-from flexjoint_tools.study_runner import Job, SensorNoise, largest_passing, run_job, run_jobs
 
 
 def _run(measure=None, delay=0, duration_s=0.1):

@@ -197,6 +197,7 @@ def build_case(spec: CaseSpec) -> Case:
     constraint, task = build_surface(pp, robot, theta0)
     state0 = initial_state(robot, constraint, task, theta0)
     substeps = rk4_substeps(robot, theta0, spec.h_s, minimum=pp["substeps"])
+    plant: Any
     if spec.plant == "eq30":
         plant = Eq30Plant(FlexJointPlant(robot, constraint, h_s=spec.h_s, substeps=substeps), state0)
     else:
@@ -218,6 +219,7 @@ def build_case(spec: CaseSpec) -> Case:
     )
     model = with_joints(model, stiffness=robot.K * spec.stiffness_scale, damping=robot.D)
     m_constraint, m_task = build_surface(cp, model, theta0)
+    controller: Any
     if spec.controller == "flexible":
         config = ControllerConfig(
             h_s=spec.h_s,

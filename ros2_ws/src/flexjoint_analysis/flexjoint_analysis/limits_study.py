@@ -16,7 +16,7 @@ Each run: the targets of study_loop.Targets (the report's window t >= 0.15 s: ma
 max force error <= 1 N, and a completed run). Per sweep the largest value, walking outwards, that still
 meets them and the largest that is still stable (study_runner.largest_passing).
 
-    python -m flexjoint_tools.limits_study [--results results] [--jobs 2] [--full]
+    python -m flexjoint_analysis.limits_study [--results results] [--jobs 2] [--full]
 
 writes results/limits_study.json, results/limits_study.png and results/limits_study.md.
 """
@@ -104,17 +104,19 @@ def _job(sweep: str, value: float, duration_s: float) -> Job:
         return Job(dataclasses.replace(base, h_s=value), delay_samples=1, label=label)
     if sweep == "solref_time_constant_s":
         return Job(dataclasses.replace(base, plant="mujoco", solref_time_constant_s=value), label=label)
-    scales = {"mass_scale": value} if sweep.startswith("mass") else {}
-    scales |= {"stiffness_scale": value} if sweep.startswith("stiffness") else {}
-    scales |= {"rotor_inertia_scale": value} if sweep.startswith("rotor") else {}
-    if sweep.startswith("all_scales"):
-        scales = {"mass_scale": value, "stiffness_scale": value, "rotor_inertia_scale": value}
-    if not scales:
+    every = sweep.startswith("all_scales")
+    if not (every or sweep.startswith(("mass_scale", "stiffness_scale", "rotor_inertia_scale"))):
         from flexjoint_core.exceptions import ConfigError
 
         raise ConfigError("sweep", sweep, " | ".join(s.name for s in SWEEPS))
-    integral = sweep.endswith("_integral")
-    return Job(dataclasses.replace(base, integral=integral, **scales), label=label)
+    spec = dataclasses.replace(
+        base,
+        integral=sweep.endswith("_integral"),
+        mass_scale=value if every or sweep.startswith("mass") else 1.0,
+        stiffness_scale=value if every or sweep.startswith("stiffness") else 1.0,
+        rotor_inertia_scale=value if every or sweep.startswith("rotor") else 1.0,
+    )
+    return Job(spec, label=label)
 
 
 def jobs_of(sweep: Sweep, duration_s: float = DURATION_S) -> list[Job]:
@@ -144,7 +146,7 @@ def run_study(sweeps=SWEEPS, duration_s: float = DURATION_S, workers: int = MAX_
         "scenario": "ideal",
         "duration_s": duration_s,
         "targets": Targets().describe(),
-        "source": "in-process runs: flexjoint_tools.study_case and study_loop.run_loop (simulate()'s loop "
+        "source": "in-process runs: flexjoint_analysis.study_case and study_loop.run_loop (simulate()'s loop "
         "with sensor and delay hooks); eq-(30) plant except the MuJoCo contact sweep",
         "sweeps": out,
         "wall_time_s": time.perf_counter() - t0,

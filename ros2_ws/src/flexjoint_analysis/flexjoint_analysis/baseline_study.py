@@ -11,7 +11,7 @@ largest h of H_GRID_MS that still meets the targets (study_loop.Targets), per K:
 measured, next to the rule's h = 2 pi / (10 omega_max) with omega_max = beta (the gains) and with the
 joints' highest mode frequency (study_case.joint_rate_rad_s).
 
-    python -m flexjoint_tools.baseline_study [--results results] [--jobs 2] [--full]
+    python -m flexjoint_analysis.baseline_study [--results results] [--jobs 2] [--full]
 
 writes results/baseline_study.json, results/baseline_study.png and results/baseline_study.md.
 """
@@ -126,8 +126,8 @@ def run_study(
             "rigid_link": "rigid-joint constrained computed torque, alpha 50 rad/s, k_f 0.5, link encoders",
             "rigid_motor": "the same with motor encoders only (psi, psi_dot as the joint angles)",
         },
-        "source": "in-process runs: flexjoint_tools.study_case (the ideal scenario, K and D of the plant "
-        "replaced) and flexjoint_tools.study_loop.run_loop (simulate()'s loop) on the eq-(30) plant",
+        "source": "in-process runs: flexjoint_analysis.study_case (the ideal scenario, K and D of the plant "
+        "replaced) and flexjoint_analysis.study_loop.run_loop (simulate()'s loop) on the eq-(30) plant",
         "runs": runs,
         "h_search": search,
         "h_needed": h_needed,

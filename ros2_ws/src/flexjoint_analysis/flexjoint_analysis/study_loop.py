@@ -1,22 +1,19 @@
-"""The closed loop of the baseline and limits studies: a controller (reset/step) and a SampledPlant, with a
-sensor hook and a measurement delay, stopped at the first failure.
+"""The baseline and limits studies on the core's closed loop: `flexjoint_core.closed_loop.run_closed_loop`
+(simulate()'s loop, with its `measure` and `delay_samples` hooks) plus what the studies judge a run by.
 
-Sample k (simulate()'s order): the plant's state at t_k and its true contact force lambda_k pass through
-`measure` (the sensors: identity, or noise), then through a delay line of `delay_samples` samples; the
-controller gets the delayed, measured values and returns T_{k+1}, which the plant holds over [t_k, t_k+1].
-With `measure=None` and `delay_samples=0` this is `flexjoint_core.simulation.simulate`'s loop (the tests
-check the equality to round-off), so it is a drop-in for the core's `closed_loop.run_closed_loop` when that
-lands (same hooks).
+Sample k: the plant's state at t_k and its true contact force lambda_k pass through `measure` (the sensors:
+identity, or noise), then through a delay line of `delay_samples` samples; the controller gets the delayed,
+measured values and returns T_{k+1}, which the plant holds over [t_k, t_k+1].
 
 Errors are those of the true plant, not of the measurements: the position error ||y^d(t_k) - y(theta_k)||
 with y from the plant's true link angles, the force error |lambda^d(t_k) - lambda_k| of its true force.
+They are computed in the loop's `stop` hook, which also ends a run that has lost the motion, the force or
+stability (the thresholds below).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -85,7 +82,13 @@ class LoopResult:
 
         e, ef = peak(self.position_error_m, win), peak(self.force_error_n, win)
         stable = self.status == "ok"
-        meets = stable and e is not None and e <= targets.position_error_m and ef <= targets.force_error_n
+        meets = (
+            stable
+            and e is not None
+            and ef is not None
+            and e <= targets.position_error_m
+            and ef <= targets.force_error_n
+        )
         torque = np.abs(self.torque[done])
         return {
             "status": self.status,
@@ -117,7 +120,7 @@ def run_loop(
     divergence_n: float = DIVERGENCE_N,
     torque_lost_nm: float = TORQUE_LOST_NM,
 ) -> LoopResult:
-    """Run `steps` samples of controller and plant; stop at the first failure (see the module docstring).
+    """Run `steps` samples of controller and plant (run_closed_loop); stop at the first failure.
 
     Args:
         plant: a SampledPlant at sample 0.
@@ -129,18 +132,20 @@ def run_loop(
         divergence_m, divergence_n, torque_lost_nm: the failure thresholds below [m, N, N m].
 
     A failure (LoopResult.status): convergence_error (eq 29), non_finite (a ValueError of the controller or
-    the plant, a RuntimeError of MuJoCo), position_lost (|y^d - y| > divergence_m), force_lost
-    (|lambda^d - lambda| > divergence_n) or torque_limit (|T| > torque_lost_nm); "ok" otherwise.
+    the plant, a RuntimeError of MuJoCo), singular (a singular solve), position_lost (|y^d - y| >
+    divergence_m), force_lost (|lambda^d - lambda| > divergence_n) or torque_limit (|T| > torque_lost_nm);
+    "ok" otherwise.
     """
-    from flexjoint_core.exceptions import ConfigError, ConvergenceError
+    from flexjoint_core.closed_loop import run_closed_loop
+    from flexjoint_core.exceptions import ConfigError
+    from flexjoint_core.plant import PlantState
     from flexjoint_core.surfaces import MapTerms
 
     if isinstance(delay_samples, bool) or not isinstance(delay_samples, int) or delay_samples < 0:
         raise ConfigError("delay_samples", delay_samples, "an integer >= 0")
     n, m = plant.n, plant.m
-    h = plant.h_s
     out = LoopResult(
-        t_s=np.arange(steps) * h,
+        t_s=np.arange(steps) * plant.h_s,
         theta=np.full((steps, n), np.nan),
         psi=np.full((steps, n), np.nan),
         torque=np.full((steps, n), np.nan),
@@ -150,52 +155,51 @@ def run_loop(
         iterations=np.zeros(steps, dtype=np.int32),
     )
     y_terms = MapTerms.empty(task.dim, robot.n)
-    line: deque = deque(maxlen=delay_samples + 1)
-    wall0 = time.perf_counter()
-    s = plant.state
-    lam0 = plant.contact_force()
-    first = measure(0, s, lam0) if measure else (s.theta, s.theta_dot, s.psi, s.psi_dot, lam0)
-    controller.reset(s.t_s, first[0], first[1], first[4])
+    lost: list[str] = []  # the study's reason when its stop hook ends the run
 
-    def fail(k: int, status: str, message: str) -> LoopResult:
-        out.status, out.message, out.failure_step = status, message, k
-        out.position_error_m[k:] = np.nan
-        out.force_error_n[k:] = np.nan
-        out.wall_time_s = time.perf_counter() - wall0
-        return out
-
-    for k in range(steps):
-        s = plant.state
-        lam = np.array(plant.contact_force(), dtype=float)
-        sensed = measure(k, s, lam) if measure else (s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
-        line.append(sensed)
-        theta_m, theta_dot_m, psi_m, psi_dot_m, lam_m = line[0]  # the oldest: delay_samples ago
-        try:
-            res = controller.step(k, s.t_s, theta_m, theta_dot_m, psi_m, psi_dot_m, lam_m)
-        except ConvergenceError as exc:
-            return fail(k, "convergence_error", str(exc))
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            return fail(k, "non_finite", str(exc))
-        kin = robot.point_kinematics(s.theta, s.theta_dot)
-        y_true = task.evaluate(kin, s.t_s, y_terms).value
+    def stop(k: int, res, lam: np.ndarray) -> str | None:
+        s = plant.state  # sample k: the plant advances after the hook
+        y_true = task.evaluate(robot.point_kinematics(s.theta, s.theta_dot), s.t_s, y_terms).value
         e = float(np.linalg.norm(res.y_desired - y_true))
         ef = float(np.linalg.norm(res.lambda_desired - lam))
         out.theta[k], out.psi[k], out.torque[k], out.lambda_true[k] = s.theta, s.psi, res.torque, lam
         out.position_error_m[k], out.force_error_n[k] = e, ef
         out.iterations[k] = res.iterations
         t_max = float(np.max(np.abs(res.torque)))
-        if not (math.isfinite(e) and math.isfinite(ef) and math.isfinite(t_max)):
-            return fail(k, "non_finite", f"non-finite value at step {k}")
-        if t_max > torque_lost_nm:
-            return fail(k, "torque_limit", f"|T| = {t_max:.3g} N m > {torque_lost_nm:g} N m at step {k}")
-        if e > divergence_m:
-            return fail(k, "position_lost", f"|y^d - y| = {e:.3g} m > {divergence_m:g} m at step {k}")
-        if ef > divergence_n:
-            return fail(k, "force_lost", f"|lambda^d - lambda| = {ef:.3g} N > {divergence_n:g} N at step {k}")
-        if k + 1 < steps:
-            try:
-                plant.hold(res.torque)
-            except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
-                return fail(k + 1, "non_finite", f"plant: {exc}")
-    out.wall_time_s = time.perf_counter() - wall0
+        verdict = None
+        if not (math.isfinite(e) and math.isfinite(ef)):
+            verdict = ("non_finite", f"non-finite error at step {k}")
+        elif t_max > torque_lost_nm:
+            verdict = ("torque_limit", f"|T| = {t_max:.3g} N m > {torque_lost_nm:g} N m at step {k}")
+        elif e > divergence_m:
+            verdict = ("position_lost", f"|y^d - y| = {e:.3g} m > {divergence_m:g} m at step {k}")
+        elif ef > divergence_n:
+            verdict = ("force_lost", f"|lambda^d - lambda| = {ef:.3g} N > {divergence_n:g} N at step {k}")
+        if verdict is None:
+            return None
+        lost.append(verdict[0])
+        return verdict[1]
+
+    sense = None
+    if measure is not None:
+
+        def sense(k: int, state, lam: np.ndarray):
+            theta, theta_dot, psi, psi_dot, lam_m = measure(k, state, lam)
+            return PlantState(theta, theta_dot, psi, psi_dot, state.t_s, state.step), lam_m
+
+    try:
+        run = run_closed_loop(
+            plant, controller, steps, measure=sense, delay_samples=delay_samples, stop=stop, record=False
+        )
+        status, message, failure = run.status, run.message, run.failure_step
+        out.wall_time_s = float(run.meta["wall_time_s"])
+        if status == "diverged":
+            status = lost[-1]
+    except RuntimeError as exc:  # MuJoCo's bad-acceleration warning, raised by MujocoPlant.hold
+        status, message = "non_finite", f"plant: {exc}"
+        failure = int(np.count_nonzero(np.isfinite(out.position_error_m)))
+    if status != "ok":
+        out.status, out.message, out.failure_step = status, message, failure
+        out.position_error_m[failure:] = np.nan
+        out.force_error_n[failure:] = np.nan
     return out
