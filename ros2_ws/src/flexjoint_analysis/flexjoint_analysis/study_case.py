@@ -176,30 +176,28 @@ def _true_robot(spec: CaseSpec, pp):
 
 
 def build_case(spec: CaseSpec) -> Case:
-    """Plant, controller and the true task for `spec` (see CaseSpec)."""
+    """Plant, controller and the true task for `spec` (see CaseSpec), built by flexjoint_core.assembly as
+    simulate() builds them (the scenario's `implementation`: the compiled kernels by default), with the
+    true robot's K and D and the RK4 substeps of rk4_substeps."""
     from flexjoint_core.assembly import (
-        build_gains,
-        build_robot,
-        build_surface,
+        build_controller,
+        build_controller_model,
+        build_controller_parts,
+        build_plant,
         build_trajectory,
         initial_pose,
-        initial_state,
     )
-    from flexjoint_core.controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
-    from flexjoint_core.plant import FlexJointPlant
     from flexjoint_core.rigid_controller import RigidControllerConfig, RigidHybridController
     from flexjoint_core.sampled_plant import Eq30Plant
 
     params = _params(spec)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     robot = _true_robot(spec, pp)
-    theta0 = initial_pose(pp, robot)
-    constraint, task = build_surface(pp, robot, theta0)
-    state0 = initial_state(robot, constraint, task, theta0)
-    substeps = rk4_substeps(robot, theta0, spec.h_s, minimum=pp["substeps"])
+    substeps = rk4_substeps(robot, initial_pose(pp, robot), spec.h_s, minimum=pp["substeps"])
+    setup = build_plant({**pp, "substeps": substeps}, robot)
     plant: Any
     if spec.plant == "eq30":
-        plant = Eq30Plant(FlexJointPlant(robot, constraint, h_s=spec.h_s, substeps=substeps), state0)
+        plant = Eq30Plant(setup.plant, setup.state0)
     else:
         from flexjoint_core.mujoco_model import ContactSettings
         from flexjoint_core.mujoco_plant import MujocoPlant
@@ -208,28 +206,16 @@ def build_case(spec: CaseSpec) -> Case:
         if spec.solref_time_constant_s is not None:
             tc = spec.solref_time_constant_s  # replace() validates: refused below 2 timesteps
             settings = dataclasses.replace(settings, solref=(tc, settings.solref[1]))
-        plant = MujocoPlant.on_plane(robot, constraint, spec.h_s, state0, settings)
+        plant = MujocoPlant.on_plane(robot, setup.constraint, spec.h_s, setup.state0, settings)
         substeps = round(spec.h_s / settings.timestep_s)
-    trajectory = build_trajectory(tp, force_dim=constraint.m)
-    model = build_robot(
-        cp,
-        mass_scale=spec.mass_scale,
-        stiffness_scale=1.0,
-        rotor_inertia_scale=spec.rotor_inertia_scale,
-    )
-    model = with_joints(model, stiffness=robot.K * spec.stiffness_scale, damping=robot.D)
-    m_constraint, m_task = build_surface(cp, model, theta0)
+    trajectory = build_trajectory(tp, force_dim=setup.constraint.m)
+    # the controller's model: the model_error mass and rotor scales of cp, and K x stiffness_scale and D of
+    # the true robot (build_controller_model would scale the robot file's K)
+    model = with_joints(build_controller_model(cp), stiffness=robot.K * spec.stiffness_scale, damping=robot.D)
+    parts = build_controller_parts(cp, model)
     controller: Any
     if spec.controller == "flexible":
-        config = ControllerConfig(
-            h_s=spec.h_s,
-            gains=build_gains(cp, m_task.dim, m_constraint.m),
-            force_source=ForceSource.parse(cp["force_source"]),
-            tolerance=cp["tolerance"],
-            max_iterations=cp["max_iterations"],
-            warm_start=cp["warm_start"],
-        )
-        controller = ImplicitInverseDynamicsController(model, m_constraint, m_task, trajectory, config)
+        controller = build_controller(cp, trajectory, parts)
     else:
         rigid = RigidControllerConfig(
             h_s=spec.h_s,
@@ -237,6 +223,6 @@ def build_case(spec: CaseSpec) -> Case:
             force_gain=RIGID_FORCE_GAIN,
             feedback="link" if spec.controller == "rigid_link" else "motor",
         )
-        controller = RigidHybridController(model, m_constraint, m_task, trajectory, rigid)
+        controller = RigidHybridController(parts.model, parts.constraint, parts.task, trajectory, rigid)
     steps = int(round(spec.duration_s / spec.h_s)) + 1
-    return Case(plant, controller, task, robot, steps, substeps)
+    return Case(plant, controller, setup.task, robot, steps, substeps)
