@@ -41,8 +41,7 @@ def _supervisor(setup, *, force_source="measured", watchdog_s=1.0, heard=lambda:
     params, cp, parts, traj = setup
     config = SupervisorConfig(
         h_s=H_S, n=parts.model.n, m=parts.constraint.m, stiffness_n_m_per_rad=np.array(parts.model.K),
-        normal=np.array(parts.constraint.normal, dtype=float), force_source=force_source,
-        watchdog_timeout_s=watchdog_s,
+        force_source=force_source, watchdog_timeout_s=watchdog_s,
     )
     sup = LoopSupervisor(config, lambda t: assembly.build_controller(cp, t, parts), heard)
     if trajectory:
@@ -55,20 +54,15 @@ class Plant:
 
     def __init__(self, params):
         s = assembly.build_plant(params["flexjoint_plant"])
-        self.plant, self.state, self.normal = s.plant, s.state0, np.array(s.constraint.normal)
+        self.plant, self.state = s.plant, s.state0
         self.k = 0
 
-    def force_xyz(self):
-        return tuple(self.plant.contact_force(self.state)[0] * self.normal)
-
     def offer(self, sup, now_s=0.0, k=None, force=True):
-        """Offer the force then the state of the current plant state as sample k: the Outcome of the state."""
+        """Offer the current plant state as sample k, with its contact force (force=False: none reported)."""
         k = self.k if k is None else k
         t_ns = int(round(k * H_S * 1e9))
-        if force:
-            sup.offer_force(t_ns, self.force_xyz(), (0.0, 0.0, 0.0), now_s)
         s = self.state
-        lam = self.plant.contact_force(s)
+        lam = self.plant.contact_force(s) if force else np.zeros(0)
         return sup.offer_state(k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, now_s)
 
     def advance(self, torque):
@@ -92,13 +86,25 @@ def test_the_supervised_loop_equals_simulate_bit_for_bit(setup):
     assert sup.holding == 0 and sup.lost_samples == 0
 
 
-def test_measured_force_pairs_state_and_force_by_stamp(setup):
+def test_the_state_alone_is_the_sample_its_contact_force_is_lambda(setup):
     sup, plant = _supervisor(setup), Plant(setup[0])
-    assert plant.offer(sup, force=False).command is None  # the state waits for its force
-    out = sup.offer_force(0, plant.force_xyz(), (0.0, 0.0, 0.0), 0.0)  # then the force answers it
-    assert out.command is not None and out.command.step == 0
-    other = _supervisor(setup, force_source="consistent")
-    assert Plant(setup[0]).offer(other, force=True).command is not None
+    plant.advance(plant.offer(sup).command.torque)
+    out = plant.offer(sup)  # one message: answered at once, with the state's own contact force
+    assert out.command is not None and out.command.step == 1
+    np.testing.assert_array_equal(out.command.result.lambda_used, plant.plant.contact_force(plant.state))
+
+
+def test_a_state_without_contact_force_gets_the_holding_torque_until_one_has_it(setup):
+    sup, plant = _supervisor(setup), Plant(setup[0])
+    out = plant.offer(sup, force=False)  # measured: nothing to step with
+    s = plant.state
+    np.testing.assert_array_equal(out.command.torque, sup.config.stiffness_n_m_per_rad * (s.psi - s.theta))
+    assert out.command.result is None and sup.errors == 1 and sup.restarts["start"] == 0
+    assert out.reports[-1].level == Level.ERROR and "no contact force" in sup.last_error
+    plant.advance(out.command.torque)
+    started = plant.offer(sup)  # the first state with a force starts the controller (bumplessly, k = 1)
+    assert started.command.result is not None and sup.restarts["start"] == 1
+    assert np.all(np.isfinite(started.command.torque))
 
 
 def test_refused_states_are_counted_per_reason_and_not_answered(setup):
@@ -123,7 +129,7 @@ def test_refused_states_are_counted_per_reason_and_not_answered(setup):
     assert sup.rejections["state stamp not k h"] == 1 and sup.rejected == 5 and sup.samples == 0
     out = plant.offer(sup)
     assert out.command is not None
-    again = plant.offer(sup, force=False)  # the last answered state once more
+    again = plant.offer(sup)  # the last answered state once more
     assert again.command is None and sup.rejections["state duplicate"] == 1
 
 
@@ -214,20 +220,6 @@ def test_diagnostics_periodic_on_level_change_and_refusals_rate_limited(setup):
     assert len(later.reports) == 1 and later.reports[0].values["rejected: state non-finite"] == 51
 
 
-def test_a_refused_wrench_steps_with_the_force_extrapolated_from_the_last_two(setup):
-    sup, plant = _supervisor(setup), Plant(setup[0])
-    lams = []
-    for _ in range(4):
-        lams.append(plant.plant.contact_force(plant.state).copy())
-        plant.advance(plant.offer(sup).command.torque)
-    t_ns = plant.k * 1_000_000
-    refused = sup.offer_force(t_ns, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
-    assert refused.command is None and sup.rejections["wrench non-finite"] == 1
-    out = plant.offer(sup, force=False)
-    expected = lams[3] + (lams[3] - lams[2]) * ((4 - 3) / (3 - 2))
-    np.testing.assert_array_equal(out.command.result.lambda_used, expected)
-
-
 def test_a_new_trajectory_restarts_and_a_refused_one_keeps_the_previous(setup):
     params, cp, parts, traj = setup
     sup, plant = _supervisor(setup), Plant(params)
@@ -247,8 +239,7 @@ def test_a_new_trajectory_restarts_and_a_refused_one_keeps_the_previous(setup):
 
 def test_config_refuses_a_bad_sample_period_or_watchdog(setup):
     parts = setup[2]
-    base = dict(n=3, m=1, stiffness_n_m_per_rad=np.array(parts.model.K), normal=np.array([1.0, 0.0, 0.0]),
-                force_source="measured")
+    base = dict(n=3, m=1, stiffness_n_m_per_rad=np.array(parts.model.K), force_source="measured")
     with pytest.raises(ConfigError, match="^h_s: got 0.0"):
         SupervisorConfig(h_s=0.0, watchdog_timeout_s=1.0, **base)
     with pytest.raises(ConfigError, match="^watchdog_timeout_s: got nan"):
@@ -268,7 +259,6 @@ def test_a_reported_held_torque_is_checked_and_a_late_answer_restarts(setup):
     for _ in range(3):  # each state reports the torque it was held with: our answer, no restart
         k = plant.k
         t_ns = k * 1_000_000
-        sup.offer_force(t_ns, plant.force_xyz(), (0.0, 0.0, 0.0), 0.0)
         s = plant.state
         held = sent[-1] if sent else np.zeros(3)
         out = sup.offer_state(k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, plant.plant.contact_force(s),
@@ -277,7 +267,6 @@ def test_a_reported_held_torque_is_checked_and_a_late_answer_restarts(setup):
         plant.advance(out.command.torque)
     assert sup.restarts["torque not applied"] == 0
     k, s = plant.k, plant.state
-    sup.offer_force(k * 1_000_000, plant.force_xyz(), (0.0, 0.0, 0.0), 0.0)
     other = sent[-1] + 1.0  # the plant held another torque than our last answer (ours came too late)
     lam = plant.plant.contact_force(s)
     out = sup.offer_state(k, k * 1_000_000, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, 0.0, other)

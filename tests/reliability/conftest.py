@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 
 from flexjoint_core.assembly import build_plant
@@ -65,8 +64,9 @@ def diag_values(status) -> dict[str, str]:
 
 class CoreLoop:
     """Stands in for the plant node: the core plant (`build_plant` in an `Eq30Plant`, the SampledPlant
-    simulate() runs) publishes its state and contact wrench of sample k and holds the torque that answers k.
-    Crafted messages can be published in between with `publish_state` / `publish_wrench`.
+    simulate() runs) publishes its state of sample k (with its contact force: the one message the controller
+    steps on) and holds the torque that answers k. Crafted messages can be published in between with
+    `publish_state`.
 
     Collects every TorqueCommand (answers by step, holding commands separately) and every /diagnostics
     status of the controller.
@@ -88,7 +88,6 @@ class CoreLoop:
         self.diagnostics: list = []  # DiagnosticStatus of flexjoint_controller
         self.history: list = []  # (state, lambda, torque) per stepped sample
         self.state_pub = node.create_publisher(FlexJointState, topics.STATE, topics.LOOP_QOS)
-        self.wrench_pub = node.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, topics.LOOP_QOS)
         node.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, topics.LOOP_QOS)
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, topics.DIAGNOSTICS_QOS)
 
@@ -125,21 +124,12 @@ class CoreLoop:
             setattr(msg, name, value)
         return msg
 
-    def wrench_msg(self, k: int | None = None, lam=None) -> WrenchStamped:
-        k = self.k if k is None else k
-        lam = self.lam() if lam is None else lam
-        return conversions.contact_wrench_msg(conversions.sample_time_ns(k, self.h), self.normal, lam)
-
     def publish_state(self, msg: FlexJointState) -> None:
         self.state_pub.publish(msg)
 
-    def publish_wrench(self, msg: WrenchStamped) -> None:
-        self.wrench_pub.publish(msg)
-
     def publish_sample(self, k: int | None = None) -> int:
-        """Publish the wrench and the state of the current plant state as sample k (default: self.k)."""
+        """Publish the state of the current plant state as sample k (default: self.k)."""
         k = self.k if k is None else k
-        self.wrench_pub.publish(self.wrench_msg(k))
         self.state_pub.publish(self.state_msg(k))
         return k
 

@@ -1,8 +1,8 @@
 """Bad messages at run time, launch-free: a controller node in this process fed by the core plant (`CoreLoop`)
 with crafted messages in between. The controller refuses them, counts them per reason on /diagnostics (WARN),
 never publishes a non-finite torque, and keeps running: the loop's torques stay bitwise those of simulate()
-(a refused message changes nothing) except where the fault changes what the controller may use (a refused
-wrench: the last valid force; a lost or restarted sample: a bumpless restart).
+(a refused message changes nothing) except where the fault changes what the controller may use (a state
+without a contact force: the holding torque; a lost or restarted sample: a bumpless restart).
 """
 
 from __future__ import annotations
@@ -122,7 +122,6 @@ def test_duplicate_state_rejected(ros, helpers, reference):
     t_ns = conversions.sample_time_ns(BAD_AT - 1, loop.h)
     msg = conversions.flexjoint_state_msg(BAD_AT - 1, t_ns, again.theta, again.theta_dot, again.psi,
                                           again.psi_dot, loop.history[-1][1])
-    loop.publish_wrench(loop.wrench_msg(BAD_AT - 1, loop.history[-1][1]))
     loop.publish_state(msg)
     sup = controller.supervisor
     assert helpers.spin_until(ros.executor, lambda: sup.rejections["state duplicate"] == 1, 5.0)
@@ -133,44 +132,18 @@ def test_duplicate_state_rejected(ros, helpers, reference):
     assert controller.supervisor.restarts["step went back"] == 0
 
 
-@pytest.mark.parametrize("bad_at", [5, 30])
-def test_bad_wrench_rejected_steps_with_extrapolated_force(ros, helpers, reference, bad_at):
-    """The force rise is fastest near k = 30 (25 ms into the 50 ms cycloid); the extrapolated force keeps the
-    torque within 5 N m of the fault-free loop (holding the last force instead: 8 and 92 N m)."""
+def test_state_without_contact_force_gives_holding_torque_error_until_one_has_it(ros, helpers):
+    """force_source measured, no contact force in the state: nothing to step with, the holding torque and
+    ERROR; the first state with one starts the controller."""
     controller, loop, _ = _setup(ros, helpers)
-    samples = bad_at + 10
-    for _ in range(bad_at):
-        loop.step()
-    loop.publish_wrench(loop.wrench_msg(lam=np.array([math.nan])))
-    loop.publish_state(loop.state_msg())
-    torque = np.array(loop.wait_torque(bad_at).torque)
-    assert controller.supervisor.rejections["wrench non-finite"] == 1 and controller.supervisor.errors == 0
-    loop.history.append((loop.state, loop.lam(), torque))
-    loop.advance(torque)
-    for _ in range(bad_at + 1, samples):
-        loop.step()
-    _assert_all_torques_finite(loop)
-    _assert_equals_reference(loop, reference, range(bad_at))
-    deviation = np.abs(np.array([loop.torques[k].torque for k in range(bad_at, samples)])
-                       - reference.torque[bad_at:samples]).max()
-    print(f"\nwrench refused at step {bad_at}: max torque deviation {deviation:.3g} N m")
-    assert deviation < 5.0
-    values = _last_values(loop, helpers)
-    assert values["rejected: wrench non-finite"] == "1"
-
-
-def test_bad_wrench_before_any_valid_one_gives_holding_torque_error(ros, helpers):
-    """No valid force to start from: the holding torque and ERROR until a valid wrench arrives."""
-    controller, loop, _ = _setup(ros, helpers)
-    loop.publish_wrench(loop.wrench_msg(lam=np.array([math.inf])))
-    loop.publish_state(loop.state_msg())
+    loop.publish_state(loop.state_msg(contact_force=[]))
     torque = np.array(loop.wait_torque(0).torque)
     np.testing.assert_array_equal(torque, loop.robot.K * (loop.state.psi - loop.state.theta))
     assert controller.supervisor.errors == 1 and controller.supervisor.restarts["start"] == 0
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.ERROR in loop.levels(), 5.0)
     loop.history.append((loop.state, loop.lam(), torque))
     loop.advance(torque)
-    loop.step()  # a valid wrench: the controller starts (bumplessly, at k = 1: WARN for that sample)
+    loop.step()  # a state with its force: the controller starts (bumplessly, at k = 1: WARN for that sample)
     assert controller.supervisor.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.WARN, 5.0)
     loop.step()

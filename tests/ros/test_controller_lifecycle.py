@@ -15,7 +15,6 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import WrenchStamped
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
@@ -96,7 +95,6 @@ def _probe(context, add):
     probe.create_subscription(TorqueCommand, topics.TORQUE, torques.append, topics.LOOP_QOS)
     pubs = {
         "state": probe.create_publisher(FlexJointState, topics.STATE, topics.LOOP_QOS),
-        "wrench": probe.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, topics.LOOP_QOS),
         "trajectory": probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS),
     }
     return probe, pubs, torques
@@ -109,7 +107,6 @@ PSI = THETA + np.array([0.01, -0.02, 0.03])
 def _publish_sample(pubs, step: int) -> None:
     t_ns = step * 1_000_000
     zeros = np.zeros(3)
-    pubs["wrench"].publish(conversions.contact_wrench_msg(t_ns, np.array([1.0, 0.0, 0.0]), [0.0]))
     pubs["state"].publish(conversions.flexjoint_state_msg(step, t_ns, THETA, zeros, PSI, zeros, [0.0]))
 
 

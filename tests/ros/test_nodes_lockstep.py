@@ -52,7 +52,7 @@ def _spin_until(executor, predicate, timeout_s: float) -> bool:
 
 
 def _controller_probe(context, overrides=()):
-    """A controller node on the scenario file, and a probe node with a state/wrench/trajectory publisher and a
+    """A controller node on the scenario file, and a probe node with a state/trajectory publisher and a
     torque/diagnostics subscriber."""
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -67,7 +67,6 @@ def _controller_probe(context, overrides=()):
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got["diag"].append, topics.DIAGNOSTICS_QOS)
     pubs = {
         "state": probe.create_publisher(FlexJointState, topics.STATE, topics.LOOP_QOS),
-        "wrench": probe.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, topics.LOOP_QOS),
         "trajectory": probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS),
     }
     return controller, probe, pubs, got
@@ -128,8 +127,6 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
         failed_steps = []
         for step in range(4):  # from rest, z_1 = z_0 = 0 (bumpless start): the first step may converge
             theta, psi, state = _state_at_rest(step)
-            normal = np.array([1.0, 0.0, 0.0])
-            pubs["wrench"].publish(conversions.contact_wrench_msg(step * 1_000_000, normal, [0.0]))
             errors_before = controller.supervisor.errors
             pubs["state"].publish(state)
             assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, 5.0)

@@ -4,22 +4,27 @@ time and the recorder, measured in one run on this machine; writes results/bench
     python -m flexjoint_bench.bench
 
 Sections (in this order; each prints its table when done):
+  kernels   the compiled controller and plant steps against the Python reference (bench_kernels): step
+            times, torque difference, iterations of functional iteration and Newton, compiled step over
+            chains of 3..12 joints with its exponent (`scaling`)
   core      the controller step over the recorded ideal scenario at h = 1 ms (median, p99, iterations),
             with the paper's start of eq (29), with warm_start, and with the garbage collector off;
             the plant step at the scenario's substeps; the cost of the step's building blocks
   profile   pyinstrument profile of the controller step: where the time goes
   scaling   the same controller on n-joint flexible chains (flexjoint_core.chain_robot), n = 3, 6, 7, 12:
             closed-loop check (converges, tracks), cost per step against n, log-log exponent
-  lockstep  the real plant, controller and trajectory nodes in lockstep over DDS (5 s simulated), with a
-            two-process ping-pong of a FlexJointState before and after it: the ceiling of any lockstep loop
-  realtime  1 kHz for 30 s per configuration (bench_realtime): deadline misses, latency, jitter; the best
+  lockstep  the real plant, controller and trajectory nodes in lockstep over DDS (5 s simulated; once with
+            each executor, FLEXJOINT_EXECUTOR single | events), with a two-process ping-pong of a
+            FlexJointState before and after it: the ceiling of any lockstep loop
+  realtime  1 kHz for 30 s per configuration (bench_realtime): deadline misses, latency, jitter; the best;
+            and the machine's noise floor: a bare busy loop on the same grid, counted by the same rule
   recorder  the real nodes with the recorder for 60 s simulated: messages per second, recorder VmRSS growth
 
 Environment (all optional):
   FLEXJOINT_BENCH_QUICK=1        short runs (about 1 min in all): fewer repeats, 1 s real time per
                                  configuration, 10 s simulated with the recorder, 2 s ping-pong
-  FLEXJOINT_BENCH_SECTIONS       comma-separated subset of: core, profile, scaling, lockstep, realtime,
-                                 recorder
+  FLEXJOINT_BENCH_SECTIONS       comma-separated subset of: core, kernels, profile, scaling, lockstep,
+                                 realtime, recorder
   FLEXJOINT_BENCH_REALTIME_S     seconds per real-time configuration (default 30)
   FLEXJOINT_BENCH_RECORDER_S     simulated seconds of the recorder run (default 60)
   FLEXJOINT_BENCH_LOCKSTEP_S     simulated seconds of the lockstep run (default 5)
@@ -48,6 +53,7 @@ import numpy as np
 
 from flexjoint_bench import bench_core
 from flexjoint_bench.bench_findings import findings
+from flexjoint_bench.bench_kernels import section_kernels
 from flexjoint_bench.bench_sections_ros import section_lockstep, section_realtime, section_recorder
 from flexjoint_bench.bench_settings import CHAIN_SIZES, GOALS, Settings, _workdir, log
 from flexjoint_bench.bench_stats import check_goals, format_table, machine_info
@@ -72,6 +78,9 @@ def section_core(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> Non
     plant = bench_core.bench_plant("ideal", rec, s.plant_repeats)
     prims = bench_core.primitive_costs()
     base = ctrl["paper_start"]
+    out["controller_implementation"] = bench_core.load_params("ideal")["flexjoint_controller"][
+        "implementation"
+    ]
     out["controller_step_us_median"] = base["step_us"]["median"]
     out["controller_step_us_p99"] = base["step_us"]["p99"]
     out["controller_step_warm_start_us_median"] = ctrl["warm_start"]["step_us"]["median"]
@@ -158,15 +167,15 @@ def section_scaling(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> 
     sc = bench_core.bench_scaling(
         CHAIN_SIZES, workdir, duration_s=s.chain_duration_s, repeats=s.chain_repeats
     )
-    out["scaling"] = [
+    out["scaling_python"] = [  # `scaling` (issue 16): the compiled step, section kernels
         {"n_joints": r["n_joints"], "controller_step_us_median": r.get("controller_step_us_median", math.nan)}
         for r in sc["rows"]
     ]
     out["scaling_exponent"] = sc["fit"].get("exponent", math.nan)
     out["scaling_detail"] = sc
     log(
-        "\n== growth with the number of joints (flexible chains, task (x2, x3, theta_4..theta_n), "
-        "evaluate() path) =="
+        "\n== growth with the number of joints, Python reference step (flexible chains, task (x2, x3, "
+        "theta_4..theta_n), evaluate() path) =="
     )
     rows = []
     for r in sc["rows"]:
@@ -241,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     funcs = {
         "core": section_core,
+        "kernels": section_kernels,
         "profile": section_profile,
         "scaling": section_scaling,
         "lockstep": section_lockstep,
@@ -275,7 +285,14 @@ def main(argv: list[str] | None = None) -> int:
         "controller_step_us_median",
         "controller_step_us_p99",
         "plant_step_us_median",
+        "compiled_vs_python_max_torque_diff_nm",
+        "functional_iterations_mean",
+        "newton_iterations_mean",
+        "scaling_compiled_exponent",
         "lockstep_steps_per_s",
+        "lockstep_events_steps_per_s",
+        "lockstep_recorded_steps_per_s",
+        "lockstep_recorded_to_pingpong_ratio",
         "pingpong_roundtrips_per_s",
         "lockstep_to_pingpong_ratio",
         "realtime_best_config",
@@ -283,6 +300,8 @@ def main(argv: list[str] | None = None) -> int:
         "realtime_latency_us_median",
         "realtime_latency_us_p99",
         "realtime_latency_us_max",
+        "realtime_noise_floor_miss_ratio",
+        "realtime_miss_over_noise_floor",
         "recorder_msgs_per_s",
         "recorder_rss_growth_mb",
         "scaling_exponent",

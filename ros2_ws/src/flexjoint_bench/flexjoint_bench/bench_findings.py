@@ -14,7 +14,15 @@ def findings(out: dict[str, Any]) -> list[str]:
     f: list[str] = []
     ctrl = out.get("controller", {}).get("paper_start")
     prims = out.get("primitives_us_median")
-    if ctrl and prims:
+    native = out.get("controller_step_native_us_median")
+    if ctrl and out.get("controller_implementation") == "compiled" and native is not None:
+        step = ctrl["step_us"]["median"]
+        f.append(
+            f"The compiled step's native call takes ~{native:.0f} us of the {step:.0f} us per step "
+            f"({100 * native / step:.0f} %): the rest is the Python wrapper around it (the arguments, the "
+            "StepResult, the perf_counter pair of the replay)"
+        )
+    elif ctrl and prims:
         it = ctrl["iterations_mean"]
         pin_us = (
             prims["point_kinematics (x, J, J_dot)"]
@@ -26,11 +34,13 @@ def findings(out: dict[str, Any]) -> list[str]:
         step = ctrl["step_us"]["median"]
         one_op = max(prims["one small numpy ufunc (out=)"], 1e-9)
         f.append(
-            f"Compiled work (Pinocchio calls and Eigen LU solves, timed alone) is ~{pin_us:.0f} us of the "
-            f"{step:.0f} us step ({100 * pin_us / step:.0f} %): the rest is the interpreter and the "
+            "Python step: compiled work (Pinocchio calls and Eigen LU solves, timed alone) is "
+            f"~{pin_us:.0f} us of the {step:.0f} us step ({100 * pin_us / step:.0f} %): the rest is the "
+            "interpreter and the "
             f"per-call overhead of the equivalent of ~{(step - pin_us) / one_op:.0f} small numpy operations "
             "on 2- and 3-element arrays"
         )
+    if ctrl:
         f.append(
             f"eq (29) takes {ctrl['iterations_mean']:.2f} iterates on average at "
             f"~{ctrl['us_per_iterate']:.0f} us each (slope of the step time over the iteration count; "
@@ -52,9 +62,12 @@ def findings(out: dict[str, Any]) -> list[str]:
             )
     if out.get("scaling_exponent") is not None and math.isfinite(out.get("scaling_exponent", math.nan)):
         f.append(
-            f"Cost grows as n^{out['scaling_exponent']:.2f} from 3 to 12 joints: the per-call overhead, not "
-            "the O(n) Pinocchio algorithms or the O(n^3) solves, dominates up to 12 joints"
+            f"The Python reference step grows as n^{out['scaling_exponent']:.2f} from 3 to 12 joints: its "
+            "per-call overhead, not the O(n) Pinocchio algorithms or the O(n^3) solves, dominates"
         )
+    compiled_p = out.get("scaling_compiled_exponent")
+    if compiled_p is not None and math.isfinite(compiled_p):
+        f.append(f"The compiled step grows as n^{compiled_p:.2f} from 3 to 12 joints")
     rt = out.get("realtime_configs")
     if rt:
         steps = [r["echo"]["controller_step_us_median"] for r in rt if r.get("echo")]
@@ -64,12 +77,13 @@ def findings(out: dict[str, Any]) -> list[str]:
                 f"the configurations) against {ctrl['step_us']['median']:.0f} us in a tight loop: between "
                 "messages the executor's Python code evicts the step's code and data from the caches"
             )
-    stalls = out.get("machine_stalls")
-    if stalls:
+    floor = out.get("realtime_noise_floor")
+    if floor and out.get("realtime_deadline_miss_ratio") is not None:
         f.append(
-            f"This machine takes the CPU away from a busy process {stalls['gaps_over_1ms_per_s']:.1f} times "
-            f"per second for > 1 ms (longest {stalls['max_gap_us'] / 1000:.0f} ms): a 0.1 % miss budget at "
-            "1 kHz (1 per s) is below its noise floor"
+            f"A bare busy loop on the same 1 kHz grid misses {floor['deadline_miss_ratio'] * 100:.2f} % of "
+            f"its deadlines in this run; the best ROS configuration misses "
+            f"{out['realtime_deadline_miss_ratio'] * 100:.2f} %: the difference is the loop's own cost "
+            "(messages, executors, the step), not the machine's"
         )
     return f
 

@@ -189,3 +189,34 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def section_kernels(s: Any, out: dict[str, Any], state: dict[str, Any]) -> None:
+    """`make bench` section `kernels`: the figures above, under issue 16's bench.json keys."""
+    from flexjoint_bench.bench_settings import log
+
+    fig = kernel_figures(quick=s.quick)
+    ctl = fig["controller"]
+    out["kernels"] = {k: v for k, v in fig.items() if k != "scaling"}
+    out.setdefault("plant_step_us_median", fig["plant_step_us_median"])
+    out["plant_step_python_us_median"] = fig["plant"]["python"]["median"]
+    out["compiled_vs_python_max_torque_diff_nm"] = fig["compiled_vs_python_max_torque_diff_nm"]
+    out["functional_iterations_mean"] = fig["functional_iterations_mean"]
+    out["newton_iterations_mean"] = fig["newton_iterations_mean"]
+    out["controller_step_native_us_median"] = ctl["compiled"]["native_us"]["median"]
+    out["controller_step_python_us_median"] = ctl["python"]["step_us"]["median"]
+    sc = fig["scaling"]
+    out["scaling"] = {
+        "n_joints": [r["n_joints"] for r in sc["rows"]],
+        "compiled_step_us_median": [r["compiled_step_us_median"] for r in sc["rows"]],
+        "compiled_step_us_p99": [r["compiled_step_us_p99"] for r in sc["rows"]],
+        "python_step_us_median": [r["python_step_us_median"] for r in sc["rows"]],
+        "max_torque_deviation_from_python_run_nm": [
+            r["max_torque_deviation_from_python_run_nm"] for r in sc["rows"]
+        ],
+        "exponent": sc["fit"]["compiled_exponent"],
+        "python_exponent": sc["fit"]["python_exponent"],
+    }
+    out["scaling_compiled_exponent"] = sc["fit"]["compiled_exponent"]
+    log("\n== compiled kernels against the Python reference (bench_kernels) ==")
+    _print(fig)

@@ -10,10 +10,13 @@ from typing import Any
 import numpy as np
 
 from flexjoint_bench import bench_core, bench_realtime, bench_ros
+from flexjoint_bench.bench_harness import rt_statistics
 from flexjoint_bench.bench_settings import Settings, _workdir, log
 from flexjoint_bench.bench_stats import format_table
 
-__all__ = ["machine_stalls", "section_lockstep", "section_realtime", "section_recorder"]
+__all__ = [
+    "machine_stalls", "noise_floor_on_grid", "section_lockstep", "section_realtime", "section_recorder"
+]
 
 
 def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> None:
@@ -22,6 +25,9 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     log(f"\n== ROS lockstep (real nodes, {s.lockstep_s:g} s simulated) and ping-pong ceiling ==")
     pp_before = bench_ros.pingpong(domain_id=d, duration_s=s.pingpong_s, workdir=workdir)
     lock = bench_ros.lockstep_nodes(domain_id=d + 1, duration_s=s.lockstep_s, workdir=workdir)
+    lock_events = bench_ros.lockstep_nodes(
+        domain_id=d + 1, duration_s=s.lockstep_s, workdir=workdir, executor="events"
+    )
     pp_after = bench_ros.pingpong(domain_id=d + 2, duration_s=s.pingpong_s, workdir=workdir)
     pp_events = bench_ros.pingpong(
         domain_id=d + 3, duration_s=s.pingpong_s, workdir=workdir, executor="events"
@@ -33,6 +39,9 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     out["pingpong_roundtrips_per_s"] = ceiling
     out["lockstep_to_pingpong_ratio"] = rate / ceiling if ceiling else math.nan
     out["lockstep"] = lock
+    out["lockstep_events"] = lock_events
+    rate_events = lock_events.get("steps_per_s", math.nan) if lock_events.get("ok") else math.nan
+    out["lockstep_events_steps_per_s"] = rate_events
     out["pingpong"] = {"before": pp_before, "after": pp_after, "events_executor": pp_events}
     rows = [
         [
@@ -54,6 +63,12 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
             pp_events.get("rtt_us_p99"),
         ],
         ["lockstep nodes", rate, 1e6 / rate if rate and math.isfinite(rate) else None, None],
+        [
+            "lockstep nodes, EventsExecutor",
+            rate_events,
+            1e6 / rate_events if rate_events and math.isfinite(rate_events) else None,
+            None,
+        ],
     ]
     log(format_table(["loop", "per s", "period/RTT median us", "p99 us"], rows))
     if lock.get("ok"):
@@ -78,11 +93,10 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         log(
             f"one lockstep period {period:.0f} us = round trip {rtt:.0f} + plant step {plant:.0f} "
             f"+ controller step {ctrl:.0f} (tight loop) + rest {rest:.0f} us. "
-            f"One publish of a FlexJointState costs ~{pub_us:.0f} us; on the critical path per sample "
-            "the plant publishes 3 more messages (/clock, "
-            "/joint_states, the wrench the controller waits for), the controller's step runs cache-cold "
-            "between messages, and the trajectory node (HybridReference per state) and the controller's "
-            "ControllerState compete for the 2 cores"
+            f"One publish of a FlexJointState costs ~{pub_us:.0f} us. On the critical path per sample: the "
+            "state (published first) and the torque (published first); /clock, /joint_states, the wrench, "
+            "ControllerState and the reference go out while the other process computes, but each still "
+            "costs its publisher's process that CPU time on a 2-core machine"
         )
     else:
         log(f"lockstep run failed: {lock.get('error')}")
@@ -95,11 +109,15 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     log(f"\n== real time at 1 kHz, {s.realtime_s:g} s per configuration (two processes) ==")
     noise = machine_stalls(2.0 if s.quick else 5.0)
     out["machine_stalls"] = noise
+    floor = noise_floor_on_grid(s.realtime_s)
+    out["realtime_noise_floor"] = floor
+    out["realtime_noise_floor_miss_ratio"] = floor["deadline_miss_ratio"]
     log(
         f"machine noise floor (a busy loop without ROS, {noise['duration_s']:g} s): "
         f"{noise['lost_fraction'] * 100:.1f} % of the time in gaps > 20 us, "
         f"longest {noise['max_gap_us']:.0f} us, "
-        f"{noise['gaps_over_1ms_per_s']:.1f} gaps > 1 ms per s"
+        f"{noise['gaps_over_1ms_per_s']:.1f} gaps > 1 ms per s; a bare busy loop on the 1 kHz grid "
+        f"({s.realtime_s:g} s, same deadline rule): misses {floor['deadline_miss_ratio'] * 100:.2f} %"
     )
     results = []
     for i, name in enumerate(bench_realtime.CONFIGS):
@@ -131,6 +149,9 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         out["realtime_latency_us_p99"] = best["latency_us_p99"]
         out["realtime_latency_us_max"] = best["latency_us_max"]
         out["realtime_period_jitter_us_p99"] = best["period_jitter_us_p99"]
+        f = floor["deadline_miss_ratio"]
+        miss = best["deadline_miss_ratio"]
+        out["realtime_miss_over_noise_floor"] = miss / f if f > 0 else (0.0 if miss == 0 else math.inf)
     rows = []
     for r in results:
         e = r.get("echo") or {}
@@ -171,6 +192,34 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         log(f"best: {best['config']}")
 
 
+def noise_floor_on_grid(duration_s: float, h_s: float = 1e-3) -> dict[str, Any]:
+    """The 1 kHz loop without ROS or work: busy-wait for tick t_m = t_0 + m h, "publish" (take the time),
+    "answer" at once (take it again), counted by bench_harness.rt_statistics as the real-time runs are (a
+    tick reached only after the next one is skipped, a miss). What this machine alone costs the loop."""
+    perf = time.perf_counter
+    ticks = int(round(duration_s / h_s))
+    t_pub = np.empty(ticks)
+    t_recv = np.empty(ticks)
+    grid_index = np.empty(ticks, dtype=np.int64)
+    sent = 0
+    grid0 = perf() + h_s
+    m = 0
+    while m < ticks:
+        tick = grid0 + m * h_s
+        now = perf()
+        while now < tick:
+            now = perf()
+        m = int((now - grid0) / h_s)  # late by more than h: the ticks in between are skipped
+        if m >= ticks:
+            break
+        t_pub[sent] = now
+        t_recv[sent] = perf()
+        grid_index[sent] = m
+        sent += 1
+        m += 1
+    return rt_statistics(t_pub[:sent], t_recv[:sent], grid_index[:sent], grid0, h_s, ticks)
+
+
 def machine_stalls(duration_s: float) -> dict[str, float]:
     """A busy loop reading perf_counter: how often and how long this process is not running (no ROS)."""
     perf = time.perf_counter
@@ -209,6 +258,9 @@ def section_recorder(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     out["recorder_rss_growth_mb"] = run.get("rss_growth_mb", math.nan)
     out["recorder_rss_growth_after_10pct_mb"] = run.get("rss_growth_after_10pct_mb", math.nan)
     out["lockstep_with_recorder_steps_per_s"] = run["steps_per_s"]
+    out["lockstep_recorded_steps_per_s"] = run["steps_per_s"]
+    ceiling = out.get("pingpong_roundtrips_per_s", math.nan)
+    out["lockstep_recorded_to_pingpong_ratio"] = run["steps_per_s"] / ceiling if ceiling else math.nan
     log(
         f"{run['messages']} messages in {run['wall_s']:.1f} s: {run['msgs_per_s']:.0f} msgs/s sustained; "
         f"state messages lost {run['state_messages_lost']}; "

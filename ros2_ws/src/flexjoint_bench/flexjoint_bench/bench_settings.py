@@ -11,15 +11,23 @@ from typing import Any
 from flexjoint_bench import bench_ros
 from flexjoint_bench.bench_stats import Goal
 
-SECTIONS = ("core", "profile", "scaling", "lockstep", "realtime", "recorder")
+SECTIONS = ("core", "kernels", "profile", "scaling", "lockstep", "realtime", "recorder")
 CHAIN_SIZES = (3, 6, 7, 12)
 
+# the goal column of project issue 16's table (each printed met / not met, never asserted)
 GOALS = (
-    Goal("controller_step_us_median", 40.0, "controller step median, 3R ideal, h = 1 ms [us]"),
-    Goal("controller_step_us_p99", 150.0, "controller step p99, 3R ideal [us]"),
-    Goal("lockstep_to_pingpong_ratio", 0.60, "lockstep rate / ping-pong ceiling", at_least=True),
-    Goal("realtime_deadline_miss_ratio", 0.001, "1 kHz deadline misses (best configuration)"),
-    Goal("realtime_latency_us_p99", 500.0, "1 kHz latency publish -> torque p99 (best) [us]"),
+    Goal("controller_step_us_median", 15.0, "controller step median, 3R ideal, h = 1 ms [us]"),
+    Goal("controller_step_us_p99", 60.0, "controller step p99, 3R ideal [us]"),
+    Goal("plant_step_us_median", 30.0, "plant step (RK4, 4 substeps) median [us]"),
+    Goal("lockstep_to_pingpong_ratio", 0.60, "lockstep rate / ping-pong ceiling, no recorder", at_least=True),
+    Goal(
+        "lockstep_recorded_to_pingpong_ratio", 0.40, "lockstep rate / ping-pong ceiling, with the recorder",
+        at_least=True,
+    ),
+    Goal("lockstep_recorded_steps_per_s", 1000.0, "lockstep with the recorder (as make demo) [steps/s]",
+         at_least=True),
+    Goal("realtime_miss_over_noise_floor", 2.0, "1 kHz deadline misses (best) / the machine's noise floor"),
+    Goal("realtime_latency_us_median", 300.0, "1 kHz latency publish -> torque median (best) [us]"),
     Goal("recorder_rss_growth_mb", 5.0, "recorder memory flat: VmRSS growth over the run [MB]"),
 )
 

@@ -1,11 +1,14 @@
 """Node `flexjoint_controller`: the implicit inverse-dynamics hybrid force/motion controller (section 3), a
 managed (lifecycle) node as ros2_control controllers are.
 
-Subscribes /flexjoint/state (FlexJointState), /flexjoint/contact_wrench (WrenchStamped: the force sensor,
-lambda = n . force) and /flexjoint/trajectory (HybridTrajectory, latched). For each state sample k it
-publishes /flexjoint/torque (TorqueCommand MODE_ANSWER: T_{k+1}, step = k, the state's stamp),
-/flexjoint/controller_state (ControllerState) and /diagnostics (once per 100 samples, on every level change
-and on every fault).
+Subscribes /flexjoint/state (FlexJointState: the state and the force sensor's lambda, contact_force) and
+/flexjoint/trajectory (HybridTrajectory, latched). The state alone is the sample: one message on the
+critical path (the plant's contact wrench carries the same lambda, for the bag and viewers only). For each
+state sample k it publishes, in this order, /flexjoint/torque (TorqueCommand MODE_ANSWER: T_{k+1}, step = k,
+the state's stamp; the plant waits for it) and then, off the critical path while the plant integrates,
+/flexjoint/controller_state (ControllerState), /flexjoint/reference (HybridReference: y^d, y^d', y^d'',
+lambda^d, lambda^d' of the controller's trajectory at t_k = k h, when the step ran) and /diagnostics (once
+per 100 samples, on every level change and on every fault).
 
 Lifecycle (lifecycle_msgs services /flexjoint_controller/get_state, change_state; `ros2 lifecycle`):
 - configure: declares and validates the parameters (flexjoint_core.parameters.CONTROLLER plus
@@ -21,7 +24,7 @@ Lifecycle (lifecycle_msgs services /flexjoint_controller/get_state, change_state
 - `autostart` (default true): configure and activate in the constructor, so `ros2 run` / the run script need
   no lifecycle calls; a refused parameter then exits 2 with one line on stderr.
 
-The per-sample decisions (validation and pairing of states and forces, (re)starts, answer / hold / skip,
+The per-sample decisions (validation of states, (re)starts, answer / hold / skip,
 counts, watchdog, diagnostics) are flexjoint_core.supervision.LoopSupervisor's; this node converts messages,
 calls it and publishes what it decides. docs/ros_nodes.md and docs/reliability.md describe the behaviour.
 """
@@ -35,7 +38,6 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
@@ -45,8 +47,15 @@ from flexjoint_core.controller import ImplicitInverseDynamicsController
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.supervision import LoopSupervisor, SupervisorConfig
 from flexjoint_core.supervision_outcome import CommandMode, Outcome
-from flexjoint_core.trajectory import HybridTrajectory, Profile, Segment, SegmentKind
-from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
+from flexjoint_core.trajectory import (
+    FORCE_ORDER,
+    MOTION_ORDER,
+    HybridTrajectory,
+    Profile,
+    Segment,
+    SegmentKind,
+)
+from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, diagnostics, node_main, topics
 from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
@@ -78,6 +87,8 @@ class ControllerNode(LifecycleNode):
         self._autostarting = False
         self._torque_pub: Any = None  # publishers, subscriptions, timer: made by configure
         self._cs_pub: Any = None
+        self._ref_pub: Any = None
+        self._ref_for: ImplicitInverseDynamicsController | None = None  # what _yd, _ld are sized for
         self._diag_pub: Any = None
         self._watchdog_timer: Any = None
         self._subscriptions_made: list[Any] = []
@@ -163,7 +174,6 @@ class ControllerNode(LifecycleNode):
             n=model.n,
             m=parts.constraint.m,
             stiffness_n_m_per_rad=np.array(model.K),
-            normal=np.array(parts.constraint.normal, dtype=float),
             force_source=p["force_source"],
             watchdog_timeout_s=p["watchdog_timeout_s"],
         )
@@ -174,15 +184,16 @@ class ControllerNode(LifecycleNode):
         self.supervisor = LoopSupervisor(config, build_controller, self._torque_heard, active=False)
         self._torque_msg = TorqueCommand()
         self._cs_msg = ControllerState()
+        self._ref_msg = HybridReference()
         qos = topics.LOOP_QOS
         self._torque_pub = BackPressurePublisher(self, TorqueCommand, topics.TORQUE)
         self._cs_pub = BackPressurePublisher(self, ControllerState, topics.CONTROLLER_STATE)
+        self._ref_pub = BackPressurePublisher(self, HybridReference, topics.REFERENCE)
         self._diag_pub = BackPressurePublisher(self, DiagnosticArray, topics.DIAGNOSTICS)
         self._subscriptions_made = [
             self.create_subscription(
                 HybridTrajectoryMsg, topics.TRAJECTORY, self._on_trajectory, topics.TRAJECTORY_QOS
             ),
-            self.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, self._on_wrench, qos),
             self.create_subscription(FlexJointState, topics.STATE, self._on_state, qos),
         ]
         self._state_sub = self._subscriptions_made[-1]
@@ -201,7 +212,7 @@ class ControllerNode(LifecycleNode):
         for sub in self._subscriptions_made:
             self.destroy_subscription(sub)
         self._subscriptions_made = []
-        for name in ("_torque_pub", "_cs_pub", "_diag_pub"):
+        for name in ("_torque_pub", "_cs_pub", "_ref_pub", "_diag_pub"):
             pub = getattr(self, name, None)
             if pub is not None:
                 self.destroy_publisher(pub.publisher)
@@ -210,6 +221,7 @@ class ControllerNode(LifecycleNode):
             self.destroy_timer(self._watchdog_timer)
             self._watchdog_timer = None
         self.supervisor = None
+        self._ref_for = None
 
     def _torque_heard(self) -> bool:
         return self._torque_pub is not None and self._torque_pub.get_subscription_count() > 0
@@ -224,13 +236,6 @@ class ControllerNode(LifecycleNode):
             self._publish(self.supervisor.refuse_trajectory(exc, time.monotonic()))
             return
         self._publish(self.supervisor.offer_trajectory(trajectory, time.monotonic()))
-
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        if self.supervisor is None:
-            return
-        f, t = msg.wrench.force, msg.wrench.torque
-        t_ns = conversions.stamp_ns(msg.header.stamp)
-        self._publish(self.supervisor.offer_force(t_ns, (f.x, f.y, f.z), (t.x, t.y, t.z), time.monotonic()))
 
     def _on_state(self, msg: FlexJointState) -> None:
         if self.supervisor is None:
@@ -252,7 +257,7 @@ class ControllerNode(LifecycleNode):
     # ------------------------------------------------------------------------------------ publishing
     def _publish(self, outcome: Outcome) -> None:
         """The supervisor's decision: log lines, the torque first (the plant waits for it), then the
-        ControllerState and the diagnostics."""
+        ControllerState, the reference and the diagnostics (while the plant integrates)."""
         logger = self.get_logger()
         for line in outcome.logs:
             if line.severity == "error":
@@ -277,11 +282,29 @@ class ControllerNode(LifecycleNode):
                 self._cs_pub.publish(conversions.controller_state_msg(
                     command.step, stamp, command.result, force_source, self._cs_msg
                 ))
+                self._publish_reference(command.step, stamp)
         for report in outcome.reports:
             stamp = conversions.set_stamp(Time(), report.t_ns)
             self._diag_pub.publish(
                 diagnostics.diagnostics_msg(stamp, NODE_NAME, report.level, report.message, report.values)
             )
+
+
+    def _publish_reference(self, k: int, stamp: Time) -> None:
+        """/flexjoint/reference of sample k: the controller's trajectory at t_k = k h (buffers sized once per
+        trajectory)."""
+        controller = self.controller
+        if controller is None:
+            return
+        trajectory = controller.trajectory
+        if self._ref_for is not controller:
+            self._yd = np.zeros((MOTION_ORDER + 1, trajectory.motion_dim))
+            self._ld = np.zeros((FORCE_ORDER + 1, trajectory.force_dim))
+            self._ref_for = controller
+        t_s = k * self.params["h_s"]
+        yd = trajectory.motion_derivatives(t_s, out=self._yd)
+        ld = trajectory.force_derivatives(t_s, out=self._ld)
+        self._ref_pub.publish(conversions.reference_msg(k, stamp, yd, ld, self._ref_msg))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -2,9 +2,9 @@
 
 Publishes /flexjoint/trajectory (flexjoint_msgs/HybridTrajectory) once, latched (RELIABLE, TRANSIENT_LOCAL,
 depth 1), with channels y1, y2 (the motion coordinates along the surface [m]) and lambda (the contact force
-[N]), segment times relative to t = 0. For each /flexjoint/state it publishes /flexjoint/reference
-(HybridReference: y^d, y^d', y^d'', lambda^d, lambda^d' at t_k = k h_s, step k, the state's stamp) while
-t_k <= duration_s. Parameters: flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
+[N]), segment times relative to t = 0. It is not on the loop: the controller, which holds this trajectory,
+publishes /flexjoint/reference per sample (so no third process reacts to every state). Parameters:
+flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
 `trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory.trajectory_from_dict schema:
 `motion:` and `force:` lists of `{name, segments: [{kind: constant|cycloidal, start_time_s, duration_s,
 start_value, end_value}, ...]}`) instead of trajectory.kind. A bad file (missing, not YAML, overlapping,
@@ -16,7 +16,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 from rclpy.node import Node
 
@@ -24,12 +23,10 @@ from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_core.trajectory import FORCE_ORDER, MOTION_ORDER, HybridTrajectory, trajectory_from_dict
-from flexjoint_msgs.msg import FlexJointState, HybridReference
+from flexjoint_core.trajectory import HybridTrajectory, trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
 from flexjoint_ros.parameters import declare_and_validate, node_config_error
-from flexjoint_ros.publishing import BackPressurePublisher
 
 NODE_NAME = "flexjoint_trajectory"
 
@@ -54,8 +51,6 @@ class TrajectoryNode(Node):
     def _configure(self) -> None:
         p = declare_and_validate(self, parameters.TRAJECTORY + TRAJECTORY_NODE)
         self.params = p
-        self._h = p["h_s"]
-        self._last_step = int(round(p["duration_s"] / self._h))
         if p["trajectory.segments_path"]:
             self.trajectory = load_segments(p["trajectory.segments_path"])
         else:
@@ -67,26 +62,12 @@ class TrajectoryNode(Node):
         self.trajectory_msg = conversions.trajectory_to_msg(
             self.trajectory, motion_names=motion_names, force_names=force_names
         )
-        self._yd = np.zeros((MOTION_ORDER + 1, self.trajectory.motion_dim))
-        self._ld = np.zeros((FORCE_ORDER + 1, self.trajectory.force_dim))
-        self._ref_msg = HybridReference()
         self._traj_pub = self.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
-        self._ref_pub = BackPressurePublisher(self, HybridReference, topics.REFERENCE)
-        self.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
         self._traj_pub.publish(self.trajectory_msg)
         self.get_logger().info(
             f"published the trajectory: motion {list(motion_names)}, force {list(force_names)}, "
             f"end {self.trajectory.end_time_s:g} s"
         )
-
-    def _on_state(self, msg: FlexJointState) -> None:
-        k = msg.step
-        if k > self._last_step:
-            return
-        t_s = k * self._h
-        yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
-        ld = self.trajectory.force_derivatives(t_s, out=self._ld)
-        self._ref_pub.publish(conversions.reference_msg(k, msg.header.stamp, yd, ld, self._ref_msg))
 
 
 def load_segments(path: str) -> HybridTrajectory:

@@ -1,4 +1,4 @@
-"""A state sample, and what a state or contact-force sample may hold, checked before the controller uses it.
+"""A state sample, and what a state sample may hold, checked before the controller uses it.
 
 Each check returns None for a valid sample, else (reason, detail): the reason it is counted under
 (supervision_outcome.REJECT_*) and one line naming the field, what was expected and what was received.
@@ -6,7 +6,6 @@ Each check returns None for a valid sample, else (reason, detail): the reason it
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,7 +15,6 @@ from .supervision_outcome import (
     REJECT_STATE_LENGTH,
     REJECT_STATE_NON_FINITE,
     REJECT_STATE_STAMP,
-    REJECT_WRENCH_NON_FINITE,
 )
 
 STATE_ARRAYS = ("theta", "theta_dot", "psi", "psi_dot")
@@ -72,15 +70,6 @@ def check_state(
         detail = f"FlexJointState step {step} at {t_ns * 1e-9:.6f} s: not k h_s with h_s = {h_s:g} s"
         return REJECT_STATE_STAMP, detail
     return None
-
-
-def check_wrench(t_ns: int, values: Sequence[float]) -> Refusal | None:
-    """A contact wrench of stamp t_ns: force and torque, 6 finite values."""
-    if all(math.isfinite(v) for v in values):
-        return None
-    detail = (f"WrenchStamped.wrench: need finite values, got {list(values)} (stamp {t_ns * 1e-9:.6f} s): "
-              "stepping with the extrapolated force")
-    return REJECT_WRENCH_NON_FINITE, detail
 
 
 def floats(values: np.ndarray) -> list[float]:

@@ -3,9 +3,10 @@
 The Pid / PidROS split of control_toolbox: `LoopSupervisor` decides, the controller node converts messages,
 calls it and publishes what it returns. Per sample k (t_k = k h_s):
 
-- validate a state (lengths, finite values, stamp = k h within h/2, not a duplicate of the last answered one)
-  and a contact force (finite wrench; lambda = n . f), and pair them by stamp (force_source = measured, and
-  every (re)start, needs the force of the state's stamp; other force sources step on the state alone);
+- validate a state (lengths, finite values, stamp = k h within h/2, not a duplicate of the last answered one);
+  the state alone is the sample: lambda_k is its contact_force (the plant's force sensor value, the number
+  the contact wrench also carries), so no second message sits on the critical path (force_source =
+  measured, and every (re)start, needs it: a state without one is answered with the holding torque);
 - detect a (re)start: the first state after a trajectory (`start`), a new trajectory, a sample index that goes
   back (a new plant run), a gap in it (lost states), the first state after the watchdog tripped, a state
   whose reported held torque is not the last answer (`torque not applied`), the first state after a
@@ -28,8 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +37,7 @@ import numpy as np
 from . import bumpless
 from .controller import ImplicitInverseDynamicsController, StepResult
 from .exceptions import ConfigError, ConvergenceError
-from .sample_checks import STATE_ARRAYS, StateSample, check_state, check_wrench
+from .sample_checks import STATE_ARRAYS, StateSample, check_state
 from .supervision_outcome import (
     REJECT_REASONS,
     REJECT_STATE_DUPLICATE,
@@ -61,7 +61,6 @@ from .supervision_outcome import (
 from .trajectory import HybridTrajectory, trajectory_to_dict
 
 DIAGNOSTICS_EVERY = 100  # samples between two periodic reports
-PAIRING_BUFFER = 8  # states / forces kept while waiting for their partner
 REJECT_DIAGNOSTICS_PERIOD_S = 0.1  # a flood of refused messages reports at most this often
 NOT_APPLIED_TOLERANCE = 1e-9  # relative difference of the reported held torque from our last answer
 
@@ -72,8 +71,7 @@ class SupervisorConfig:
     n: int  # joints
     m: int  # constraints
     stiffness_n_m_per_rad: np.ndarray  # K of the controller's model (n,): the holding torque -K (theta - psi)
-    normal: np.ndarray  # the surface's unit normal (3,): lambda = n . f of a contact wrench
-    force_source: str  # "measured": every sample waits for its contact force
+    force_source: str  # "measured": every sample steps with the state's contact force
     watchdog_timeout_s: float  # no valid state for this long (once one arrived): trip
 
     def __post_init__(self) -> None:
@@ -84,14 +82,13 @@ class SupervisorConfig:
 
 
 _EMPTY = np.zeros(0)
-_MISSING = object()  # no force of this stamp yet (None: its wrench was refused)
 
 
 class LoopSupervisor:
-    """Decides, per state and force sample, what the controller node publishes.
+    """Decides, per state sample, what the controller node publishes.
 
     Args:
-        config: sizes, h, the holding-torque stiffness, the surface normal, the force source, the watchdog.
+        config: sizes, h, the holding-torque stiffness, the force source, the watchdog.
         build_controller: a controller for a trajectory from the models built at configure (raises
             ConfigError for a trajectory the controller cannot track, e.g. the wrong channel count).
         torque_heard: True once a torque subscriber is matched (a restarted controller mid-run waits for it).
@@ -111,7 +108,6 @@ class LoopSupervisor:
         self._torque_heard = torque_heard
         self._h = config.h_s
         self._K = np.array(config.stiffness_n_m_per_rad, dtype=float)
-        self._normal = tuple(float(v) for v in config.normal)
         self._measured = config.force_source == "measured"
         self.controller: ImplicitInverseDynamicsController | None = None  # built when a trajectory arrives
         self._trajectory_dict: dict | None = None
@@ -120,9 +116,6 @@ class LoopSupervisor:
         self._last_step = -1  # sample index last answered
         self.last_state: StateSample | None = None  # the last answered state
         self._last_sent: np.ndarray | None = None  # the torque of our last answer
-        self._lambdas: list[tuple[int, np.ndarray]] = []  # the last two valid (step, measured force [N])
-        self._states: OrderedDict[int, StateSample] = OrderedDict()  # stamp [ns] -> state
-        self._forces: OrderedDict[int, np.ndarray | None] = OrderedDict()  # stamp -> lambda, None: refused
         self._last_input_s: float | None = None  # steady time of the last valid state
         self.watchdog_tripped = False
         # counts for the diagnostics
@@ -176,27 +169,6 @@ class LoopSupervisor:
         return self._reject(REJECT_TRAJECTORY, f"trajectory refused ({kept}): {exc}", now_s)
 
     # ------------------------------------------------------------------------------------ samples
-    def offer_force(
-        self, t_ns: int, force_n: Sequence[float], torque_nm: Sequence[float], now_s: float
-    ) -> Outcome:
-        """The contact wrench of stamp t_ns: force f [N] (3,) and torque [N m] (3,) in the world frame."""
-        if not self.active:
-            return Outcome()
-        values = [float(v) for v in (*force_n, *torque_nm)]
-        out = Outcome()
-        refused = check_wrench(t_ns, values)
-        if refused is not None:
-            out = self._reject(*refused, now_s)
-            self._forces[t_ns] = None
-        else:
-            n, f = self._normal, values
-            self._forces[t_ns] = np.array([n[0] * f[0] + n[1] * f[1] + n[2] * f[2]])  # lambda = n . f
-        _trim(self._forces)
-        if t_ns in self._states:
-            answered = self._answer(t_ns)
-            return merged(out, answered)
-        return out
-
     def offer_state(
         self,
         step: int,
@@ -209,8 +181,9 @@ class LoopSupervisor:
         now_s: float,
         torque_held: np.ndarray = _EMPTY,
     ) -> Outcome:
-        """A state of sample `step` (stamp t_ns [ns]); contact_force: the plant's true lambda, torque_held:
-        the torque it held over the period ending at this sample (each may be empty: not reported)."""
+        """A state of sample `step` (stamp t_ns [ns]); contact_force: the measured lambda [N] (the plant's
+        force sensor), torque_held: the torque it held over the period ending at this sample (each may be
+        empty: not reported)."""
         if not self.active:
             self.unanswered_inactive += 1
             return Outcome()
@@ -230,9 +203,8 @@ class LoopSupervisor:
         if self.watchdog_tripped:
             self.watchdog_tripped = False
             out.logs.append(LogLine("info", f"states are back (step {step}): restarting bumplessly"))
-        self._states[t_ns] = state
-        _trim(self._states)
-        return merged(out, self._answer(t_ns))
+        lam = np.asarray(contact_force, dtype=float) if len(contact_force) else None
+        return merged(out, self._answer(state, lam))
 
     def _is_duplicate(self, state: StateSample) -> bool:
         last = self.last_state
@@ -243,24 +215,19 @@ class LoopSupervisor:
             and all(np.array_equal(getattr(state, f), getattr(last, f)) for f in STATE_ARRAYS)
         )
 
-    def _answer(self, t_ns: int) -> Outcome:
-        """Step on the state of stamp t_ns if everything it needs is there."""
-        state = self._states.get(t_ns)
-        if state is None:
-            return Outcome()
+    def _answer(self, state: StateSample, lam: np.ndarray | None) -> Outcome:
+        """Step on a valid state with its measured contact force lam [N] (None: not reported)."""
         if state.step > 0 and not self._torque_heard():
             # nobody would get the torque (a controller restarted mid-run the plant has not matched yet): step
             # later, from a state whose answer arrives, so that the (re)start is bumpless where it counts.
             # Not at k = 0: the plant starts only once it has matched a torque publisher, and the count can
             # lag the match by a moment
-            del self._states[t_ns]
             self.unheard += 1
             return Outcome()
         if self.controller is None and not state.at_rest():
             # a controller (re)started mid-run, its trajectory not there yet: not answered, so that the plant
             # holds its torque (lockstep: one sample per timeout_s) instead of advancing on holding torques
             # (with them the rotors coast: T = -K (theta - psi) holds only a robot at rest)
-            del self._states[t_ns]
             self.unanswered_moving += 1
             return Outcome()
         k = state.step
@@ -272,29 +239,18 @@ class LoopSupervisor:
                 reason = RESTART_GAP  # lost states: the plant held the last torque over them
             elif self._not_applied(state):
                 reason = RESTART_NOT_APPLIED  # our answer came too late: the plant held another torque
-        need_force = self.controller is not None and (self._measured or reason is not None)
-        force = self._forces.get(t_ns, _MISSING)
-        if need_force and force is _MISSING:
-            return Outcome()
         if self.controller is not None:
             self._reset_reason = reason
-        del self._states[t_ns]
-        self._forces.pop(t_ns, None)
-        for stale in [s for s in self._states if s < t_ns]:  # older states still waiting: superseded
-            del self._states[stale]
         if self._last_step >= 0 and k > self._last_step + 1:
             self.lost_samples += k - self._last_step - 1
         self._last_step = k
         self.last_state = state
-        lam: np.ndarray | None = None
-        if isinstance(force, np.ndarray):
-            lam = force
-            self._lambdas = [*self._lambdas[-1:], (k, lam)]
-        elif force is None:  # refused: extrapolated from the last valid measurements, if any
-            lam = self._substitute_force(k)
-        return self._step(state, lam)
+        missing = ""
+        if lam is None and self._measured:  # nothing to step with: the holding torque (ERROR), counted
+            missing = f"no contact force in the state of step {k} (force_source measured)"
+        return self._step(state, lam, missing)
 
-    def _step(self, state: StateSample, lam: np.ndarray | None) -> Outcome:
+    def _step(self, state: StateSample, lam: np.ndarray | None, missing: str = "") -> Outcome:
         out = Outcome()
         k = state.step
         result: StepResult | None = None
@@ -304,6 +260,8 @@ class LoopSupervisor:
             level, message = Level.WARN, "no trajectory yet: holding torque"
         else:
             try:
+                if missing:
+                    raise ValueError(missing)
                 if self._reset_reason is not None:
                     restarted = self._restart(state, lam, out)
                 wall0 = time.perf_counter()  # timed here, outside the step (ControllerState.compute_time)
@@ -341,19 +299,6 @@ class LoopSupervisor:
             return False
         scale = max(1.0, float(np.max(np.abs(sent))))
         return bool(np.max(np.abs(held - sent)) > NOT_APPLIED_TOLERANCE * scale)
-
-    def _substitute_force(self, k: int) -> np.ndarray | None:
-        """lambda at sample k for a refused wrench: linear from the last two valid ones (the last one if only
-        one; None if none). Measured (ideal scenario, one wrench refused): torque deviation from the
-        fault-free loop 3.9 N m at k = 5 and 3.1 N m at k = 30 in the force rise, against 8.0 and 92 N m
-        when holding the last force."""
-        if not self._lambdas:
-            return None
-        k1, lam1 = self._lambdas[-1]
-        if len(self._lambdas) < 2:
-            return lam1
-        k0, lam0 = self._lambdas[0]
-        return lam1 + (lam1 - lam0) * ((k - k1) / (k1 - k0)) if k1 != k0 else lam1
 
     def _restart(self, state: StateSample, lam: np.ndarray | None, out: Outcome) -> str | None:
         """Bumpless (re)start at sample k: z from the measured motion, Gamma from the measured force, both
@@ -395,8 +340,6 @@ class LoopSupervisor:
     def deactivate(self) -> Outcome:
         """Stop answering; one holding command T = -K (theta - psi) of the last state, if there was one."""
         self.active = False
-        self._states.clear()
-        self._forces.clear()
         last = self.last_state
         if last is None:
             return Outcome(logs=[LogLine("info", "deactivated before any state: no holding command")])
@@ -482,9 +425,4 @@ class LoopSupervisor:
             return None
         self._level = level
         return Report(t_ns, level, message, self.diagnostic_values())
-
-
-def _trim(buffer: OrderedDict) -> None:
-    while len(buffer) > PAIRING_BUFFER:
-        buffer.popitem(last=False)
 

@@ -34,14 +34,12 @@ REJECT_STATE_NON_FINITE = "state non-finite"
 REJECT_STATE_LENGTH = "state wrong length"
 REJECT_STATE_STAMP = "state stamp not k h"
 REJECT_STATE_DUPLICATE = "state duplicate"
-REJECT_WRENCH_NON_FINITE = "wrench non-finite"
 REJECT_TRAJECTORY = "trajectory invalid"
 REJECT_REASONS = (
     REJECT_STATE_NON_FINITE,
     REJECT_STATE_LENGTH,
     REJECT_STATE_STAMP,
     REJECT_STATE_DUPLICATE,
-    REJECT_WRENCH_NON_FINITE,
     REJECT_TRAJECTORY,
 )
 # why the controller was (re)started ("restarts: <reason>")

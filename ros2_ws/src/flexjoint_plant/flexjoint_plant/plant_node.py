@@ -1,13 +1,17 @@
 """Node `flexjoint_plant`: the simulated constrained flexible-joint robot (eq 30, RK4, torque held over h).
 
 Per sample k = 0 .. N-1 (N = round(duration_s / h_s) + 1, as flexjoint_core.simulation.simulate) it publishes,
-in this order (the state last, because the controller steps on it):
+in this order (the state first: it is the one message on the critical path, the controller steps on it alone;
+the others go out while the controller computes):
 
+  /flexjoint/state           flexjoint_msgs/FlexJointState theta, theta_dot, psi, psi_dot, lambda
+                                                          (contact_force: the force sensor, what the
+                                                          controller uses)
   /clock                     rosgraph_msgs/Clock          simulation time t_k = k h
-  /flexjoint/contact_wrench  geometry_msgs/WrenchStamped  lambda n in `world`: the force the end effector
-                                                          applies to the surface (n the plane's unit normal)
   /joint_states              sensor_msgs/JointState       link side theta, theta_dot; URDF joint names
-  /flexjoint/state           flexjoint_msgs/FlexJointState theta, theta_dot, psi, psi_dot, true lambda
+  /flexjoint/contact_wrench  geometry_msgs/WrenchStamped  lambda n in `world`: the force the end effector
+                                                          applies to the surface (n the plane's unit normal);
+                                                          for the bag and viewers
 
 and holds the torque of /flexjoint/torque (flexjoint_msgs/TorqueCommand) over [t_k, t_{k+1}]. QoS of all of
 them: RELIABLE, KEEP_LAST 100 (flexjoint_ros.topics).
@@ -272,9 +276,6 @@ class PlantNode(Node):
     def _publish_sample_messages(self) -> None:
         s, k, lam = self._state, self.k, self._lam
         t_ns = conversions.sample_time_ns(k, self._h)
-        self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
-        self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
-        self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
         state_msg = conversions.flexjoint_state_msg(
             k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg, torque=self._held_torque
         )
@@ -282,7 +283,10 @@ class PlantNode(Node):
         if self._drop_rng is not None and self._drop_rng.random() < self._drop_p:
             self.dropped_steps.append(k)  # fault injection: this state is lost
         else:
-            self._state_pub.publish(state_msg)
+            self._state_pub.publish(state_msg)  # first: the controller steps on it alone
+        self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
+        self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
+        self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
         if k > 0 and (k % self._progress_every == 0 or k == self.steps - 1):
             wall = time.perf_counter() - self._wall0
             self.get_logger().info(

@@ -10,13 +10,18 @@ context down and wakes the wait set from its own thread. Seen here: a recorder i
 arriving) sometimes stayed blocked after SIGINT until it was killed (about 1 run in 3 of the reliability tests
 under load). Waking every `poll_s` and checking the context (and letting Python run a pending signal handler)
 makes a stop signal take effect within poll_s whatever happens to that wake-up.
+
+Executor: FLEXJOINT_EXECUTOR=single (default: rclpy's SingleThreadedExecutor) or events
+(rclpy.experimental.EventsExecutor, its callbacks dispatched from C++; docs/performance.md has the lockstep
+rates of both and what its SIGINT handling does). Any other value is refused (exit 2).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -27,6 +32,8 @@ from flexjoint_core.exceptions import ConfigError
 
 POLL_S = 0.1
 CONFIG_ERROR_EXIT_STATUS = 2
+EXECUTOR_ENV = "FLEXJOINT_EXECUTOR"
+EXECUTORS = ("single", "events")
 
 N = TypeVar("N", bound=Node)
 
@@ -36,9 +43,10 @@ def spin(
 ) -> None:
     """Spin `node` until its context is shut down, `until` is done, or `stop()` returns True.
 
-    Raises ExternalShutdownException (as rclpy.spin) when the context is shut down while waiting.
+    Raises ExternalShutdownException (as rclpy.spin) when the context is shut down while waiting, and
+    ConfigError for an unknown FLEXJOINT_EXECUTOR.
     """
-    executor = SingleThreadedExecutor(context=node.context)
+    executor = make_executor(node.context)
     executor.add_node(node)
     try:
         while node.context.ok() and (until is None or not until.done()) and not (stop is not None and stop()):
@@ -50,6 +58,23 @@ def spin(
     finally:
         executor.remove_node(node)
         executor.shutdown(timeout_sec=0.0)
+
+
+def executor_kind() -> str:
+    """FLEXJOINT_EXECUTOR: single (default) or events."""
+    kind = os.environ.get(EXECUTOR_ENV, "") or "single"
+    if kind not in EXECUTORS:
+        raise ConfigError(EXECUTOR_ENV, kind, " | ".join(EXECUTORS))
+    return kind
+
+
+def make_executor(context: Any) -> Any:
+    """The executor FLEXJOINT_EXECUTOR names, on `context`."""
+    if executor_kind() == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def exit_on_config_error(node_name: str, exc: ConfigError) -> None:
@@ -75,6 +100,7 @@ def main(
     node: N | None = None
     status = 0
     try:
+        executor_kind()  # refuse a bad FLEXJOINT_EXECUTOR before building anything
         node = build()
         spin(node, until(node) if until is not None else None)
         status = exit_status(node) if exit_status is not None else 0
