@@ -13,8 +13,8 @@ Sections (in this order; each prints its table when done):
   profile   pyinstrument profile of the controller step: where the time goes
   scaling   the same controller on n-joint flexible chains (flexjoint_core.chain_robot), n = 3, 6, 7, 12:
             closed-loop check (converges, tracks), cost per step against n, log-log exponent
-  lockstep  the real plant, controller and trajectory nodes in lockstep over DDS (5 s simulated; once with
-            each executor, FLEXJOINT_EXECUTOR single | events), with a two-process ping-pong of a
+  lockstep  the real plant, controller and trajectory nodes in lockstep over DDS (5 s simulated; with the
+            nodes' executors, then FLEXJOINT_EXECUTOR=single), with a two-process ping-pong of a
             FlexJointState before and after it: the ceiling of any lockstep loop
   realtime  1 kHz for 30 s per configuration (bench_realtime): deadline misses, latency, jitter; the best;
             and the machine's noise floor: a bare busy loop on the same grid, counted by the same rule
@@ -28,7 +28,8 @@ Environment (all optional):
   FLEXJOINT_BENCH_REALTIME_S     seconds per real-time configuration (default 30)
   FLEXJOINT_BENCH_RECORDER_S     simulated seconds of the recorder run (default 60)
   FLEXJOINT_BENCH_LOCKSTEP_S     simulated seconds of the lockstep run (default 5)
-  FLEXJOINT_BENCH_DOMAIN_BASE    first ROS_DOMAIN_ID used (default 60; the run uses up to 12 from there)
+  FLEXJOINT_BENCH_DOMAIN_BASE    first ROS_DOMAIN_ID used (the run uses 14 from there); unset: 14 ids
+                                 leased (flexjoint_bag.ros_domain, as the tests and the demo lease theirs)
   FLEXJOINT_RESULTS_DIR          output folder (default <repo>/results)
   FLEXJOINT_BENCH_KEEP=1         keep the temp folders (node logs, the recorder's bag); also kept when a
                                  section failed
@@ -290,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         "newton_iterations_mean",
         "scaling_compiled_exponent",
         "lockstep_steps_per_s",
-        "lockstep_events_steps_per_s",
+        "lockstep_single_executor_steps_per_s",
         "lockstep_recorded_steps_per_s",
         "lockstep_recorded_to_pingpong_ratio",
         "pingpong_roundtrips_per_s",

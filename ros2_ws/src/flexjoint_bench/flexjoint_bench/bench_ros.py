@@ -201,10 +201,10 @@ def lockstep_nodes(
     recorder: bool = False,
     start_delay_s: float = 0.5,
     rss_period_s: float = 0.5,
-    executor: str = "single",
+    executor: str = "",
 ) -> dict[str, Any]:
     """trajectory, controller and plant nodes (and the recorder) in lockstep for duration_s simulated;
-    executor: FLEXJOINT_EXECUTOR of the plant and the controller (single | events).
+    executor: FLEXJOINT_EXECUTOR of every node (single | events; "": each node's default, as make demo).
 
     Returns the plant's summary (samples, misses, wall time, steps/s) and, with the recorder, its messages
     per topic, messages per second over the plant's wall time and its VmRSS series.
@@ -213,14 +213,14 @@ def lockstep_nodes(
     params = root / "config" / f"{scenario}.yaml"
     env = ros_env(domain_id)
     env["FLEXJOINT_EXECUTOR"] = executor
-    logs = workdir / f"lockstep_{'rec' if recorder else 'norec'}_{executor}"
+    logs = workdir / f"lockstep_{'rec' if recorder else 'norec'}_{executor or 'default'}"
     logs.mkdir(parents=True, exist_ok=True)
     ros_args = ["--ros-args", "--params-file", str(params)]
     dur = f"{float(duration_s)!r}"
     dur_args = ["-p", f"flexjoint_plant:duration_s:={dur}", "-p", f"flexjoint_trajectory:duration_s:={dur}"]
     procs: dict[str, subprocess.Popen] = {}
     out: dict[str, Any] = {"scenario": scenario, "duration_s": duration_s, "recorder": recorder}
-    out.update(executor=executor, ok=False)
+    out.update(executor=executor or "node defaults", ok=False)
     bag = logs / "bag"
     rec_pid = None
     try:

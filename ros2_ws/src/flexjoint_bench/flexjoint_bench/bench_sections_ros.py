@@ -21,16 +21,16 @@ __all__ = [
 
 def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) -> None:
     workdir = _workdir(state, "flexjoint_lockstep_")
-    d = s.domain_base
+    d = s.domains
     log(f"\n== ROS lockstep (real nodes, {s.lockstep_s:g} s simulated) and ping-pong ceiling ==")
-    pp_before = bench_ros.pingpong(domain_id=d, duration_s=s.pingpong_s, workdir=workdir)
-    lock = bench_ros.lockstep_nodes(domain_id=d + 1, duration_s=s.lockstep_s, workdir=workdir)
-    lock_events = bench_ros.lockstep_nodes(
-        domain_id=d + 1, duration_s=s.lockstep_s, workdir=workdir, executor="events"
+    pp_before = bench_ros.pingpong(domain_id=d[0], duration_s=s.pingpong_s, workdir=workdir)
+    lock = bench_ros.lockstep_nodes(domain_id=d[1], duration_s=s.lockstep_s, workdir=workdir)
+    lock_single = bench_ros.lockstep_nodes(
+        domain_id=d[12], duration_s=s.lockstep_s, workdir=workdir, executor="single"
     )
-    pp_after = bench_ros.pingpong(domain_id=d + 2, duration_s=s.pingpong_s, workdir=workdir)
+    pp_after = bench_ros.pingpong(domain_id=d[2], duration_s=s.pingpong_s, workdir=workdir)
     pp_events = bench_ros.pingpong(
-        domain_id=d + 3, duration_s=s.pingpong_s, workdir=workdir, executor="events"
+        domain_id=d[3], duration_s=s.pingpong_s, workdir=workdir, executor="events"
     )
     rates = [p["roundtrips_per_s"] for p in (pp_before, pp_after) if p.get("ok")]
     ceiling = float(np.mean(rates)) if rates else math.nan
@@ -39,9 +39,9 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     out["pingpong_roundtrips_per_s"] = ceiling
     out["lockstep_to_pingpong_ratio"] = rate / ceiling if ceiling else math.nan
     out["lockstep"] = lock
-    out["lockstep_events"] = lock_events
-    rate_events = lock_events.get("steps_per_s", math.nan) if lock_events.get("ok") else math.nan
-    out["lockstep_events_steps_per_s"] = rate_events
+    out["lockstep_single_executor"] = lock_single
+    rate_single = lock_single.get("steps_per_s", math.nan) if lock_single.get("ok") else math.nan
+    out["lockstep_single_executor_steps_per_s"] = rate_single
     out["pingpong"] = {"before": pp_before, "after": pp_after, "events_executor": pp_events}
     rows = [
         [
@@ -62,11 +62,11 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
             pp_events.get("rtt_us_median"),
             pp_events.get("rtt_us_p99"),
         ],
-        ["lockstep nodes", rate, 1e6 / rate if rate and math.isfinite(rate) else None, None],
+        ["lockstep nodes (EventsExecutor)", rate, 1e6 / rate if rate and math.isfinite(rate) else None, None],
         [
-            "lockstep nodes, EventsExecutor",
-            rate_events,
-            1e6 / rate_events if rate_events and math.isfinite(rate_events) else None,
+            "lockstep nodes, SingleThreadedExecutor",
+            rate_single,
+            1e6 / rate_single if rate_single and math.isfinite(rate_single) else None,
             None,
         ],
     ]
@@ -126,7 +126,7 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
             states=states,
             replay_steps=rec.steps,
             duration_s=s.realtime_s,
-            domain_id=s.domain_base + 4 + i,
+            domain_id=s.domains[4 + i],
             workdir=workdir,
         )
         results.append(r)
@@ -248,7 +248,7 @@ def section_recorder(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     workdir = _workdir(state, "flexjoint_recorder_")
     log(f"\n== recorder over a lockstep run of {s.recorder_s:g} s simulated (real nodes) ==")
     run = bench_ros.lockstep_nodes(
-        domain_id=s.domain_base + 11, duration_s=s.recorder_s, workdir=workdir, recorder=True
+        domain_id=s.domains[13], duration_s=s.recorder_s, workdir=workdir, recorder=True
     )
     out["recorder"] = run
     if not run.get("ok") or "msgs_per_s" not in run:

@@ -13,6 +13,7 @@ from flexjoint_bench.bench_stats import Goal
 
 SECTIONS = ("core", "kernels", "profile", "scaling", "lockstep", "realtime", "recorder")
 CHAIN_SIZES = (3, 6, 7, 12)
+DOMAINS_USED = 14  # ROS domains of one run: Settings.domains[i]
 
 # the goal column of project issue 16's table (each printed met / not met, never asserted)
 GOALS = (
@@ -56,7 +57,16 @@ class Settings:
         self.pingpong_s = 2.0 if q else 5.0
         self.realtime_s = _env_float("FLEXJOINT_BENCH_REALTIME_S", 1.0 if q else 30.0)
         self.recorder_s = _env_float("FLEXJOINT_BENCH_RECORDER_S", 10.0 if q else 60.0)
-        self.domain_base = int(_env_float("FLEXJOINT_BENCH_DOMAIN_BASE", 60))
+        base = os.environ.get("FLEXJOINT_BENCH_DOMAIN_BASE", "")
+        self._domain_lease: Any = None
+        if base:
+            first = int(_env_float("FLEXJOINT_BENCH_DOMAIN_BASE", 60))
+            self.domains = [first + i for i in range(DOMAINS_USED)]
+        else:  # leased as the tests and the demo lease theirs: never one another run on this machine uses
+            from flexjoint_bag.ros_domain import lease_domains
+
+            self._domain_lease = lease_domains(DOMAINS_USED)
+            self.domains = list(self._domain_lease.ids)
         chosen = os.environ.get("FLEXJOINT_BENCH_SECTIONS", "")
         self.sections = tuple(s.strip() for s in chosen.split(",") if s.strip()) or SECTIONS
         unknown = [s for s in self.sections if s not in SECTIONS]

@@ -308,7 +308,7 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> None:
-    node_main.main(NODE_NAME, ControllerNode, args)
+    node_main.main(NODE_NAME, ControllerNode, args, executor="events")  # on the loop: the faster executor
 
 
 if __name__ == "__main__":

@@ -474,6 +474,7 @@ def main(args: list[str] | None = None) -> None:
     node_main.main(
         NODE_NAME, PlantNode, args,
         until=lambda node: node.finished, exit_status=lambda node: 1 if node.failure else 0,
+        executor="events",  # on the loop: the faster executor
     )
 
 
