@@ -22,7 +22,7 @@ def findings(out: dict[str, Any]) -> list[str]:
             f"({100 * native / step:.0f} %): the rest is the Python wrapper around it (the arguments, the "
             "StepResult, the perf_counter pair of the replay)"
         )
-    elif ctrl and prims:
+    elif ctrl and prims and out.get("controller_implementation") == "python":
         it = ctrl["iterations_mean"]
         pin_us = (
             prims["point_kinematics (x, J, J_dot)"]
@@ -77,13 +77,15 @@ def findings(out: dict[str, Any]) -> list[str]:
                 f"the configurations) against {ctrl['step_us']['median']:.0f} us in a tight loop: between "
                 "messages the executor's Python code evicts the step's code and data from the caches"
             )
-    floor = out.get("realtime_noise_floor")
-    if floor and out.get("realtime_deadline_miss_ratio") is not None:
+    floor = out.get("realtime_noise_floor_miss_ratio")
+    miss = out.get("realtime_deadline_miss_ratio")
+    if floor is not None and miss is not None:
         f.append(
-            f"A bare busy loop on the same 1 kHz grid misses {floor['deadline_miss_ratio'] * 100:.2f} % of "
-            f"its deadlines in this run; the best ROS configuration misses "
-            f"{out['realtime_deadline_miss_ratio'] * 100:.2f} %: the difference is the loop's own cost "
-            "(messages, executors, the step), not the machine's"
+            f"A bare busy loop on the same 1 kHz grid misses {floor * 100:.2f} % of its deadlines in this "
+            f"run (mean of a window before and one after the configurations); the best ROS configuration misses "
+            f"{miss * 100:.2f} %"
+            + (": the difference is the loop's own cost (messages, executors, the step), not the machine's"
+               if miss > 2 * floor else ": within twice the machine's own floor")
         )
     return f
 

@@ -126,7 +126,7 @@ def scaling_figures(ns: tuple[int, ...], duration_s: float, repeats: int) -> dic
 def kernel_figures(quick: bool = False) -> dict[str, Any]:
     repeats = 3 if quick else 10
     python = {"implementation": "python"}
-    rec = Recording.from_simulation(
+    rec = Recording.from_run(
         simulate("ideal", {"flexjoint_plant": python, "flexjoint_controller": python})
     )
     ctl = controller_figures(rec, repeats)

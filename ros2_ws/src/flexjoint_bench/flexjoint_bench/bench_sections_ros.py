@@ -33,15 +33,20 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         domain_id=d[3], duration_s=s.pingpong_s, workdir=workdir, executor="events"
     )
     rates = [p["roundtrips_per_s"] for p in (pp_before, pp_after) if p.get("ok")]
-    ceiling = float(np.mean(rates)) if rates else math.nan
+    ceiling_single = float(np.mean(rates)) if rates else math.nan
+    ceiling = pp_events.get("roundtrips_per_s", math.nan) if pp_events.get("ok") else math.nan
     rate = lock.get("steps_per_s", math.nan) if lock.get("ok") else math.nan
     out["lockstep_steps_per_s"] = rate
+    # the ceiling of the nodes' own executor (plant and controller: EventsExecutor)
     out["pingpong_roundtrips_per_s"] = ceiling
+    out["pingpong_single_executor_roundtrips_per_s"] = ceiling_single
     out["lockstep_to_pingpong_ratio"] = rate / ceiling if ceiling else math.nan
     out["lockstep"] = lock
     out["lockstep_single_executor"] = lock_single
     rate_single = lock_single.get("steps_per_s", math.nan) if lock_single.get("ok") else math.nan
     out["lockstep_single_executor_steps_per_s"] = rate_single
+    ratio_single = rate_single / ceiling_single if ceiling_single else math.nan
+    out["lockstep_single_executor_to_pingpong_ratio"] = ratio_single
     out["pingpong"] = {"before": pp_before, "after": pp_after, "events_executor": pp_events}
     rows = [
         [
@@ -88,7 +93,10 @@ def section_lockstep(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         }
         log(
             f"lockstep: {lock['samples']} samples, {lock['misses']} misses, {rate:.0f} steps/s = "
-            f"{out['lockstep_to_pingpong_ratio'] * 100:.0f} % of the ping-pong ceiling ({ceiling:.0f}/s)"
+            f"{out['lockstep_to_pingpong_ratio'] * 100:.0f} % of the EventsExecutor ping-pong ceiling "
+            f"({ceiling:.0f}/s); SingleThreadedExecutor: {rate_single:.0f} steps/s = "
+            f"{out['lockstep_single_executor_to_pingpong_ratio'] * 100:.0f} % of its ceiling "
+            f"({ceiling_single:.0f}/s)"
         )
         log(
             f"one lockstep period {period:.0f} us = round trip {rtt:.0f} + plant step {plant:.0f} "
@@ -109,9 +117,8 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
     log(f"\n== real time at 1 kHz, {s.realtime_s:g} s per configuration (two processes) ==")
     noise = machine_stalls(2.0 if s.quick else 5.0)
     out["machine_stalls"] = noise
-    floor = noise_floor_on_grid(s.realtime_s)
-    out["realtime_noise_floor"] = floor
-    out["realtime_noise_floor_miss_ratio"] = floor["deadline_miss_ratio"]
+    floor = noise_floor_on_grid(s.realtime_s)  # once before the configurations, once after (stalls come in
+    out["realtime_noise_floor"] = floor  #       bursts: one window alone may catch one or miss it)
     log(
         f"machine noise floor (a busy loop without ROS, {noise['duration_s']:g} s): "
         f"{noise['lost_fraction'] * 100:.1f} % of the time in gaps > 20 us, "
@@ -140,6 +147,14 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
                 f"p99 {r.get('latency_us_p99', math.nan):.0f} us"
             )
         )
+    floor_after = noise_floor_on_grid(s.realtime_s)
+    out["realtime_noise_floor_after"] = floor_after
+    floor_ratio = 0.5 * (floor["deadline_miss_ratio"] + floor_after["deadline_miss_ratio"])
+    out["realtime_noise_floor_miss_ratio"] = floor_ratio
+    log(
+        f"bare busy loop on the 1 kHz grid after the configurations: misses "
+        f"{floor_after['deadline_miss_ratio'] * 100:.2f} % (noise floor: the mean, {floor_ratio * 100:.2f} %)"
+    )
     best = bench_realtime.best_config(results)
     out["realtime_configs"] = results
     if best:
@@ -149,7 +164,7 @@ def section_realtime(s: Settings, out: dict[str, Any], state: dict[str, Any]) ->
         out["realtime_latency_us_p99"] = best["latency_us_p99"]
         out["realtime_latency_us_max"] = best["latency_us_max"]
         out["realtime_period_jitter_us_p99"] = best["period_jitter_us_p99"]
-        f = floor["deadline_miss_ratio"]
+        f = floor_ratio
         miss = best["deadline_miss_ratio"]
         out["realtime_miss_over_noise_floor"] = miss / f if f > 0 else (0.0 if miss == 0 else math.inf)
     rows = []
