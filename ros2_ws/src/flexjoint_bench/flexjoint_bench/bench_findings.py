@@ -82,8 +82,8 @@ def findings(out: dict[str, Any]) -> list[str]:
     if floor is not None and miss is not None:
         f.append(
             f"A bare busy loop on the same 1 kHz grid misses {floor * 100:.2f} % of its deadlines in this "
-            f"run (mean of a window before and one after the configurations); the best ROS configuration misses "
-            f"{miss * 100:.2f} %"
+            "run (mean of a window before and one after the configurations); the best ROS configuration "
+            f"misses {miss * 100:.2f} %"
             + (": the difference is the loop's own cost (messages, executors, the step), not the machine's"
                if miss > 2 * floor else ": within twice the machine's own floor")
         )
