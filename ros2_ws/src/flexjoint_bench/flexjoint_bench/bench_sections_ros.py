@@ -224,7 +224,7 @@ def noise_floor_on_grid(duration_s: float, h_s: float = 1e-3) -> dict[str, Any]:
         now = perf()
         while now < tick:
             now = perf()
-        m = int((now - grid0) / h_s)  # late by more than h: the ticks in between are skipped
+        m = max(m, int((now - grid0) / h_s))  # late by more than h: the ticks in between are skipped
         if m >= ticks:
             break
         t_pub[sent] = now
