@@ -2,8 +2,7 @@
 whose mypy_path resolves our packages to their sources) over the packages in CHECKED, clean.
 
 To add a package, put its source folder on mypy.ini's mypy_path and its name in CHECKED. Not yet checked:
-flexjoint_bench (17 findings, mostly numpy overloads in bench_harness), the node packages, and flexjoint_ros
-once it exists.
+flexjoint_bench (17 findings, mostly numpy overloads in bench_harness) and flexjoint_live.
 """
 
 import subprocess
@@ -13,7 +12,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKED = ("flexjoint_core", "flexjoint_analysis", "flexjoint_bag")
+CHECKED = ("flexjoint_core", "flexjoint_ros", "flexjoint_plant", "flexjoint_controller", "flexjoint_analysis",
+           "flexjoint_bag")
 
 
 @pytest.mark.parametrize("package", CHECKED)

@@ -41,7 +41,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 
 from flexjoint_controller.node_parameters import AUTOSTART, CONTROLLER_NODE
 from flexjoint_core import assembly, parameters
-from flexjoint_core.controller import ImplicitInverseDynamicsController
+from flexjoint_core.compiled import AnyController
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.supervision import LoopSupervisor, SupervisorConfig
 from flexjoint_core.supervision_outcome import CommandMode, Outcome
@@ -94,7 +94,7 @@ class ControllerNode(LifecycleNode):
             raise
 
     @property
-    def controller(self) -> ImplicitInverseDynamicsController | None:
+    def controller(self) -> AnyController | None:
         """The core controller (None before a trajectory arrived, or when unconfigured)."""
         return self.supervisor.controller if self.supervisor is not None else None
 
@@ -168,7 +168,7 @@ class ControllerNode(LifecycleNode):
             watchdog_timeout_s=p["watchdog_timeout_s"],
         )
 
-        def build_controller(trajectory: HybridTrajectory) -> ImplicitInverseDynamicsController:
+        def build_controller(trajectory: HybridTrajectory) -> AnyController:
             return assembly.build_controller(p, trajectory, parts)  # the models of this configure
 
         self.supervisor = LoopSupervisor(config, build_controller, self._torque_heard, active=False)

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .compiled import AnyController
 from .contact import constrained_accelerations
-from .controller import ImplicitInverseDynamicsController
 from .plant import FlexJointPlant, PlantState
 from .surfaces import MapTerms
 
@@ -45,7 +45,7 @@ class RestartPoint:
 
 
 def task_acceleration(
-    controller: ImplicitInverseDynamicsController,
+    controller: AnyController,
     t_s: float,
     theta: np.ndarray,
     theta_dot: np.ndarray,
@@ -72,7 +72,7 @@ def task_acceleration(
 
 
 def _model_point(
-    controller: ImplicitInverseDynamicsController, state: PlantState
+    controller: AnyController, state: PlantState
 ) -> tuple[np.ndarray, np.ndarray]:
     """(y'', lambda) of the model at a state, lambda from the model's own constraint (eq 28 / 30)."""
     model, n, m = controller.model, controller.n, controller.m
@@ -91,7 +91,7 @@ def _model_point(
 
 
 def restart_point(
-    controller: ImplicitInverseDynamicsController,
+    controller: AnyController,
     t_s: float,
     theta: np.ndarray,
     theta_dot: np.ndarray,

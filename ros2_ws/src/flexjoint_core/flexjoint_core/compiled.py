@@ -32,7 +32,7 @@ from .robot_model import RobotModel
 from .surfaces import ConstraintModel, TaskModel
 from .trajectory import HybridTrajectory
 
-__all__ = ["IMPLEMENTATIONS", "CompiledController", "make_controller"]
+__all__ = ["IMPLEMENTATIONS", "AnyController", "CompiledController", "make_controller"]
 
 IMPLEMENTATIONS = ("compiled", "python")
 _SOURCES = {ForceSource.MEASURED: 0, ForceSource.ROTOR_ENCODER: 1, ForceSource.CONSISTENT: 2}
@@ -211,6 +211,10 @@ def _vector(value: np.ndarray | None, size: int) -> np.ndarray:
     if value is None:
         return np.zeros(0)
     return np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
+
+
+AnyController = ImplicitInverseDynamicsController | CompiledController
+"""Either implementation of the controller step (the same interface)."""
 
 
 def make_controller(

@@ -35,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import bumpless
-from .controller import ImplicitInverseDynamicsController, StepResult
+from .compiled import AnyController
+from .controller import StepResult
 from .exceptions import ConfigError, ConvergenceError
 from .sample_checks import STATE_ARRAYS, StateSample, check_state, check_wrench
 from .supervision_outcome import (
@@ -101,7 +102,7 @@ class LoopSupervisor:
     def __init__(
         self,
         config: SupervisorConfig,
-        build_controller: Callable[[HybridTrajectory], ImplicitInverseDynamicsController],
+        build_controller: Callable[[HybridTrajectory], AnyController],
         torque_heard: Callable[[], bool] = lambda: True,
         *,
         active: bool = True,
@@ -113,7 +114,7 @@ class LoopSupervisor:
         self._K = np.array(config.stiffness_n_m_per_rad, dtype=float)
         self._normal = tuple(float(v) for v in config.normal)
         self._measured = config.force_source == "measured"
-        self.controller: ImplicitInverseDynamicsController | None = None  # built when a trajectory arrives
+        self.controller: AnyController | None = None  # built when a trajectory arrives
         self._trajectory_dict: dict | None = None
         self.active = active
         self._reset_reason: str | None = RESTART_START  # why the next answered state (re)starts, or None
