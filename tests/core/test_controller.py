@@ -126,10 +126,10 @@ def test_commands_z_gamma_continuous_at_every_segment_boundary(scenario):
             if kb < 3:
                 continue
             lo, hi = kb - 20, kb + 20
-            # the value moves by no more than one step of its own rate
-            jump = np.abs(series[kb] - series[kb - 1])
-            typical_rate = np.abs(rate[lo:hi]).max(axis=0)
-            assert np.all(jump <= H * typical_rate * 1.01 + 1e-12), (name, tb, jump, typical_rate)
+            # the value moves across the boundary by no more than one step of the rate it has nearby
+            # (measured: at most 1.0 of it)
+            ratio = _jump_ratio(series, kb)
+            assert np.all(ratio <= 1.5), (name, tb, ratio)
             # the rate is continuous too: its change at the boundary is no larger than its change nearby
             window = np.r_[lo : kb - 2, kb + 2 : hi]
             typical_accel = np.abs(accel[window]).max(axis=0)
@@ -140,6 +140,22 @@ def test_commands_z_gamma_continuous_at_every_segment_boundary(scenario):
                 rate_jump,
                 H * typical_accel,
             )
+
+
+def _jump_ratio(series: np.ndarray, kb: int) -> np.ndarray:
+    """|u_kb - u_kb-1| over h times the largest |rate| within 20 samples, the boundary's own step
+    (rate[kb - 1]) and its neighbours left out: ~1 or less for a continuous command, >> 1 for a jump."""
+    rate = np.diff(series, axis=0) / H
+    near = np.r_[kb - 20 : kb - 2, kb + 1 : kb + 20]
+    return np.abs(series[kb] - series[kb - 1]) / (H * np.abs(rate[near]).max(axis=0) + 1e-300)
+
+
+def test_jump_ratio_detects_a_jump_and_passes_a_ramp():
+    t = np.arange(100)[:, None] * H
+    ramp = 3.0 * t
+    assert np.allclose(_jump_ratio(ramp, 50), 1.0)
+    jumped = ramp + np.where(t >= 50 * H, 0.01, 0.0)  # a jump of 10/3 samples' worth of the ramp
+    assert _jump_ratio(jumped, 50)[0] > 3.0
 
 
 def _spike(x: np.ndarray) -> np.ndarray:
@@ -180,7 +196,150 @@ def test_functional_iteration_converges_on_the_whole_example():
     # measured: at most 5 (the paper reports at most 3); each iteration contracts the change by ~1e-3,
     # so 5 are needed when the first correction h theta'' exceeds ~1e-4 rad/s (the initial step: 0.06)
     assert max(hist) <= 5
-    assert res.residual.max() < 1e-10
+
+
+def _drive(scenario: str, steps: int, *variants: dict, overrides: dict | None = None, wrap=None):
+    """The closed loop of `scenario` driven by the first controller; every other controller (each built with
+    its dict of controller parameters over the scenario's, or wrapped by `wrap`) is stepped on the same
+    measured samples. Returns (per controller: its StepResults, the measured samples (k, theta, theta_dot,
+    psi, psi_dot, lambda), the controllers)."""
+    params = load_params(scenario, overrides)
+    trajectory = build_trajectory(params["flexjoint_trajectory"])
+    setup = build_plant(params["flexjoint_plant"])
+    controllers = [build_controller(dict(params["flexjoint_controller"], **v), trajectory) for v in variants]
+    if wrap is not None:
+        controllers[1:] = [wrap(c, trajectory) for c in controllers[1:]]
+    state = setup.state0
+    lam = setup.plant.contact_force(state)
+    for ctrl in controllers:
+        ctrl.reset(0.0, state.theta, state.theta_dot, lam)
+    results: list[list] = [[] for _ in controllers]
+    samples = []
+    for k in range(steps):
+        lam = setup.plant.contact_force(state)
+        sample = (k, state.theta, state.theta_dot, state.psi, state.psi_dot, lam)
+        samples.append(sample)
+        for out, ctrl in zip(results, controllers, strict=True):
+            out.append(ctrl.step(k, k * H, *sample[1:]))
+        state = setup.plant.step(state, results[0][-1].torque)
+    return results, samples, controllers
+
+
+def _eq29_residual(ctrl, sample, result) -> float:
+    """|R(theta_k+1) (theta'_k+1 - theta'_k) / h + R'(theta_k+1) theta'_k+1 + [G'; H'](t_k+1) - [0; z_k+1]|
+    [m/s^2]: the backward-Euler form (15) of the acceleration constraints (3b), (5c) that eq (29) solves,
+    evaluated afresh with the surface's evaluate() at the converged theta'_k+1 (not the controller's
+    buffers)."""
+    k, theta, theta_dot = sample[:3]
+    v = result.theta_dot_next
+    t_next = (k + 1) * H
+    kin = ctrl.model.point_kinematics(theta + H * v, v)
+    g = ctrl.constraint.evaluate(kin, t_next)
+    y = ctrl.task.evaluate(kin, t_next)
+    lhs = np.concatenate([
+        g.jac @ (v - theta_dot) / H + g.jac_dot @ v + g.rate_dot,
+        y.jac @ (v - theta_dot) / H + y.jac_dot @ v + y.rate_dot - result.z,
+    ])
+    return float(np.abs(lhs).max())
+
+
+def test_converged_iterate_satisfies_eq_29():
+    """The converged theta'_k+1 satisfies the backward-Euler acceleration constraints (29) to 1e-8 m/s^2
+    (measured 4.7e-11, against commanded accelerations z of up to 28 m/s^2; eps = 1e-10 rad/s on the
+    iterate's change, divided by h: at most ~1e-7); stopped after one iterate it is 0.066 m/s^2."""
+    (results,), samples, (ctrl,) = _drive("ideal", 200, {})
+    worst = max(_eq29_residual(ctrl, s, r) for s, r in zip(samples, results, strict=True))
+    z_max = max(np.abs(r.z).max() for r in results)
+    (short,), samples1, (ctrl1,) = _drive("ideal", 200, {"max_iterations": 1, "tolerance": 1e3})
+    one_iterate = max(_eq29_residual(ctrl1, s, r) for s, r in zip(samples1, short, strict=True))
+    print(f"\neq (29) residual at the converged iterate {worst:.3g} m/s^2 (|z| up to {z_max:.3g}); "
+          f"after one iterate {one_iterate:.3g}")
+    assert worst < 1e-8 and z_max > 1.0
+    assert one_iterate > 1e-3
+
+
+class _Generic:
+    """A surface without `affine`: the controller must take its evaluate() path."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        for name in ("m", "dim"):
+            if hasattr(inner, name):
+                setattr(self, name, getattr(inner, name))
+
+    def evaluate(self, kin, t, out=None):
+        return self._inner.evaluate(kin, t, out)
+
+
+def _generic_twin(ctrl, trajectory):
+    from flexjoint_core.controller import ImplicitInverseDynamicsController
+
+    return ImplicitInverseDynamicsController(
+        ctrl.model, _Generic(ctrl.constraint), _Generic(ctrl.task), trajectory, ctrl.config
+    )
+
+
+@pytest.mark.parametrize("offset_rate_m_s", [0.0, 0.05])
+def test_affine_fast_path_equals_generic_evaluate_path(offset_rate_m_s):
+    """The plane's affine fast path (E, P = W J per iterate) and the generic evaluate() path give the same
+    torques to 1e-12 relative, on the paper's plane and on a plane moving at 5 cm/s along its normal."""
+    over = {"flexjoint_plant": {"constraint.offset_rate_m_s": offset_rate_m_s},
+            "flexjoint_controller": {"constraint.offset_rate_m_s": offset_rate_m_s}}
+    (fast, generic), _, (c_fast, c_generic) = _drive("ideal", 300, {}, {}, overrides=over, wrap=_generic_twin)
+    assert c_fast._W is not None and c_generic._W is None  # the two paths really differ
+    t_fast = np.array([r.torque for r in fast])
+    t_generic = np.array([r.torque for r in generic])
+    scale = np.abs(t_fast).max()
+    dev = np.abs(t_fast - t_generic).max() / scale
+    print(f"\nplane rate {offset_rate_m_s} m/s: max |T_affine - T_generic| / max |T| = {dev:.3g}")
+    assert dev < 1e-12
+    assert np.abs(np.array([r.y for r in fast]) - np.array([r.y for r in generic])).max() < 1e-12
+
+
+def test_torque_limit_clips_and_flags_saturated():
+    """torque_limit_nm clips T_k+1 to [-limit, limit] per joint and sets `saturated` exactly on the samples
+    where the unlimited controller (stepped on the same samples) exceeds it; elsewhere T is unchanged."""
+    limit = (60.0, 40.0, 50.0)
+    (free, limited), _, _ = _drive("ideal", 150, {}, {"torque_limit_nm": list(limit)})
+    t_free = np.array([r.torque for r in free])
+    t_lim = np.array([r.torque for r in limited])
+    over = np.abs(t_free) > np.array(limit)
+    saturated = np.array([r.saturated for r in limited])
+    assert over.any(axis=1).sum() >= 5 and (~over.any(axis=1)).sum() >= 5, over.any(axis=1).sum()
+    np.testing.assert_array_equal(t_lim, np.clip(t_free, -np.array(limit), np.array(limit)))
+    np.testing.assert_array_equal(saturated, over.any(axis=1))
+    assert not any(r.saturated for r in free)
+
+
+def test_warm_start_reaches_the_same_solution_to_the_tolerance():
+    """warm_start only changes eq (29)'s first iterate: theta'_k+1 agrees with the paper's start within a few
+    tolerances (both stop within eps of the same fixed point; measured 4.8e-13 rad/s), the torques within
+    1e-6 N m (measured 1.4e-7), with fewer iterations in total (measured 1252 against 1399 in 300 samples)."""
+    (cold, warm), _, (c_cold, c_warm) = _drive("ideal", 300, {}, {"warm_start": True})
+    dv = max(np.abs(a.theta_dot_next - b.theta_dot_next).max() for a, b in zip(cold, warm, strict=True))
+    dT = max(np.abs(a.torque - b.torque).max() for a, b in zip(cold, warm, strict=True))
+    it_cold, it_warm = sum(r.iterations for r in cold), sum(r.iterations for r in warm)
+    print(f"\nwarm start: max |theta'_warm - theta'_cold| {dv:.3g} rad/s, |T| {dT:.3g} N m, "
+          f"iterations {it_warm} against {it_cold}")
+    tol = c_cold.config.tolerance
+    assert dv < 10.0 * tol and dT < 1e-6
+    assert it_warm < it_cold
+
+
+def test_rotor_encoder_force_source_tracks_the_paper_targets():
+    """force_source rotor_encoder: lambda_k from eq (28) with the measured rotor positions. Without model
+    error eq (28) is the plant's own contact force, so the closed loop equals the measured-force loop to
+    1e-6 and tracks the paper's targets as it does: |y - y_d| < 1.1 mm after 0.15 s, |lambda - lambda_d| <
+    0.15 N throughout (measured 0.55 mm, 0.067 N)."""
+    enc = run("ideal", duration=0.6, force_source="rotor_encoder")
+    meas = run("ideal", duration=0.6)
+    assert np.abs(enc.lambda_used - enc.contact_force).max() < 1e-6
+    assert np.abs(enc.torque - meas.torque).max() < 1e-6 * np.abs(meas.torque).max()
+    after = enc.t >= 0.15
+    ey = np.abs(enc.y - enc.y_desired)[after].max()
+    elam = np.abs(enc.contact_force - enc.lambda_desired).max()
+    print(f"\nrotor_encoder: |y - y_d| after 0.15 s {ey * 1e3:.3f} mm, |lambda - lambda_d| {elam:.3f} N")
+    assert ey < 1.1e-3 and elam < 0.15
 
 
 def test_iteration_cap_raises_convergence_error():

@@ -220,15 +220,38 @@ def test_step_returns_a_new_state(robot):
 
 
 def test_energy_terms(robot):
+    """plant.energy against terms computed another way: the link kinetic energy from Pinocchio's
+    computeKineticEnergy (the bodies' spatial velocities and inertias, not the CRBA mass matrix the plant
+    uses), the gravity potential from the whole robot's centre of mass (-m_total g . c), checked also as the
+    potential of the RNEA gravity torques G = dU/dtheta; rotor and spring terms by hand from the paper's
+    values (r^2 I^r = 0.4, 0.5, 0.23 kg m^2, K = 5000 N m/rad)."""
+    import pinocchio as pin
+
     plant = FlexJointPlant(robot, None, h_s=1e-3)
-    state = PlantState(THETA0, np.array([0.1, 0.2, 0.3]), THETA0 - 0.01, np.array([1.0, -1.0, 2.0]))
+    theta_dot = np.array([0.1, 0.2, 0.3])
+    state = PlantState(THETA0, theta_dot, THETA0 - 0.01, np.array([1.0, -1.0, 2.0]))
     energy = plant.energy(state)
     assert abs(energy["rotor_kinetic"] - 0.5 * (0.4 * 1.0 + 0.5 * 1.0 + 0.23 * 4.0)) < 1e-12
     assert abs(energy["spring"] - 0.5 * 3 * 5000.0 * 1e-4) < 1e-12
-    assert abs(energy["link_kinetic"] - robot.kinetic_energy(state.theta, state.theta_dot)) < 1e-15
-    assert abs(energy["gravity"] - robot.potential_energy(THETA0)) < 1e-15
-    parts = energy["link_kinetic"] + energy["rotor_kinetic"] + energy["spring"] + energy["gravity"]
-    assert abs(energy["total"] - parts) < 1e-12
+    model = robot.pin_model
+    data = model.createData()
+    link_kinetic = pin.computeKineticEnergy(model, data, THETA0, theta_dot)
+    assert link_kinetic > 1e-3
+    assert abs(energy["link_kinetic"] - link_kinetic) < 1e-12 * max(1.0, link_kinetic)
+    com = pin.centerOfMass(model, data, THETA0)
+    total_mass = sum(inertia.mass for inertia in model.inertias)
+    gravity_potential = -total_mass * float(model.gravity.linear @ com)
+    assert abs(energy["gravity"] - gravity_potential) < 1e-9
+    # G(theta) = dU/dtheta: central differences of the energy's gravity term against the RNEA torques
+    step = 1e-6
+    def potential(theta):
+        return plant.energy(PlantState(theta, theta_dot, THETA0, np.zeros(3)))["gravity"]
+
+    grad = np.array([(potential(THETA0 + step * e) - potential(THETA0 - step * e)) / (2 * step)
+                     for e in np.eye(3)])
+    assert np.abs(grad - robot.gravity(THETA0)).max() < 1e-6 * np.abs(robot.gravity(THETA0)).max()
+    parts = link_kinetic + energy["rotor_kinetic"] + energy["spring"] + gravity_potential
+    assert abs(energy["total"] - parts) < 1e-9
 
 
 # -- configuration ----------------------------------------------------------------------------------------
