@@ -16,6 +16,7 @@ relay between plant and controller.
 from __future__ import annotations
 
 import gc
+import re
 
 import numpy as np
 import pytest
@@ -29,35 +30,56 @@ from flexjoint_controller.bumpless import task_acceleration
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.plant_node import PlantNode
 
 DURATION_S = 0.3
+WAIT_S = 20.0  # deadline of every wait on a condition another node brings about (a busy machine stalls)
 AFTER_S = 0.15  # tracking is compared from here on (the initial 44 mm step has settled)
 DROP_P = 0.01
 LOCKSTEP_SEED = 0  # drops samples 11, 150, 196, 269 of 301
 REALTIME_SEED = 17  # drops samples 18, 60 of 76 (h = 4 ms)
-# Bounds for 1 % lost states, from the emulation over 40 seeds (0.3 s, ideal scenario): max |y - y_nodrop|
-# after 0.15 s 7.1 mm (median 0.7 mm), max |lambda - lambda_nodrop| 0.082 N (median 0.03 N); the loss-free
-# run's own errors there are 0.55 mm and 0.0016 N.
-POSITION_BOUND_M = 0.010
-FORCE_BOUND_N = 0.2
+# Bounds for 1 % lost states, about twice what the lockstep run with seed 0 gives (it equals its core
+# emulation to 1e-12): after 0.15 s max |y - y_nodrop| 0.449 mm, |lambda - lambda_nodrop| 0.0385 N;
+# tracking |y - y_d| 0.721 mm (0.55 mm without loss), |lambda - lambda_d| 0.0393 N. (Over 40 seeds the
+# emulation gives up to 7.1 mm and 0.082 N: docs/reliability.md.)
+POSITION_BOUND_M = 1.0e-3
+TRACKING_POSITION_BOUND_M = 1.5e-3
+FORCE_BOUND_N = 0.08
 RT_H = 0.004
 # realtime at h = 4 ms (what rclpy sustains here) with alpha, beta scaled: the loss-free run's own errors
-# after 0.15 s are 52 mm and 0.41 N (the low bandwidth); with samples 18 and 60 lost, measured 70 mm and 2.0 N
-# (ticks besides the lost ones that come late, on a loaded machine, delay the torque by a sample: 7.5 N with 6
-# such misses, 1600 N with 11; the bound is asserted when the lost states are the only misses)
+# after 0.15 s are 51.7 mm and 0.41 N (the low bandwidth); with samples 18 and 60 lost (the core emulation,
+# which the run equals when no tick is late) 70.4 mm and 1.97 N. Ticks that come late besides the lost ones
+# (a loaded machine) delay the torque by a sample: 7.5 N with 6 such misses, 1600 N with 11; the test checks
+# such runs exactly against the torques the plant held, the bound on the emulation of the losses alone.
 RT_POSITION_BOUND_M = 0.1
-RT_FORCE_BOUND_N = 15.0
+RT_FORCE_BOUND_N = 4.0
 RT_GAINS = {"gains.alpha_rad_s": [12.5], "gains.beta_rad_s": [150.0]}  # alpha h, beta h as at 1 ms
+# the watchdog tests, about twice what was measured: the torque step at the controller's restart from its
+# holding torque 47.7 N m; the relay pause of 10 states (the plant holding the last torque, then the
+# controller's holding command, for as many samples as the timers give: 10-18 misses in 6 runs): the step at
+# the restart against the last torque before the pause 54-77 N m, |lambda - lambda_d| after the restart
+# 3.0-7.2 N, |y - y_d| over the last 20 samples 0.024-0.23 mm
+WATCHDOG_RESTART_STEP_NM = 100.0
+PAUSE_SAMPLES = 10  # states withheld by the relay (at least), one per plant timeout_s (0.05 s)
+PAUSE_RESTART_STEP_NM = 150.0
+PAUSE_END_POSITION_BOUND_M = 5e-4
+PAUSE_FORCE_BOUND_N = 15.0
 
 
-def emulate(drops, duration_s=DURATION_S, overrides=None):
-    """The lockstep loop with the states of `drops` lost, in the core: the plant holds the last torque over a
-    lost sample; the controller restarts at the next state as the node does. Returns theta, lambda, torque
-    held, y per sample."""
+def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_last=False, restarts=None):
+    """The loop with the states of `drops` lost, in the core: the controller answers every state it gets and
+    restarts at the next state after a gap as the node does (`bumpless.task_acceleration`; a failed step is
+    answered with the holding torque -K (theta - psi), the next state retrying a failed restart). The plant
+    holds over sample k `held[k]` if given (what a realtime plant really held, late answers included; the
+    run has len(held) samples), else the answer to k, or the last torque over a lost sample (lockstep).
+    Returns theta, theta_dot, lambda, the torque held, the controller's answer (NaN where none), y per
+    sample, and `diverged`: a plant step failed as the plant node's does (with step_after_last, the step
+    after the last sample too). `restarts`: the samples at which the controller restarted, if known (e.g.
+    after its watchdog, with or without a gap); by default, the first state after each gap."""
     ov = {"flexjoint_plant": {"duration_s": duration_s}}
     for node, values in (overrides or {}).items():
         ov.setdefault(node, {}).update(values)
@@ -66,26 +88,47 @@ def emulate(drops, duration_s=DURATION_S, overrides=None):
     setup = build_plant(pp)
     ctl = build_controller(cp, build_trajectory(tp))
     plant, s, h = setup.plant, setup.state0, pp["h_s"]
-    n_samples = int(round(duration_s / h)) + 1
-    held = setup.robot.K * (s.psi - s.theta)
-    out = {"theta": [], "lam": [], "torque": [], "y": []}
-    last = -1
+    n_samples = int(round(duration_s / h)) + 1 if held is None else len(held)
+    last_torque = setup.robot.K * (s.psi - s.theta)
+    out = {"theta": [], "theta_dot": [], "lam": [], "torque": [], "answer": [], "y": []}
+    last, need_reset, diverged = -1, True, False
+    lam = plant.contact_force(s)
     for k in range(n_samples):
-        lam = plant.contact_force(s)
         out["theta"].append(s.theta)
+        out["theta_dot"].append(s.theta_dot)
         out["lam"].append(lam)
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
+        answer = np.full(setup.robot.n, np.nan)
         if k not in drops:
-            if last < 0 or k > last + 1:
-                y_ddot = None if k == 0 else task_acceleration(ctl, k * h, s.theta, s.theta_dot, s.psi,
-                                                               s.psi_dot, lam)
-                ctl.reset(k * h, s.theta, s.theta_dot, lam, y_ddot=y_ddot)
-            held = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
+            need_reset = need_reset or (k > last + 1 if restarts is None else k in restarts)
             last = k
-        out["torque"].append(held)
-        if k + 1 < n_samples:
-            s = plant.step(s, held)
-    return {key: np.array(v) for key, v in out.items()}
+            try:
+                if need_reset:
+                    y_ddot = None if k == 0 else task_acceleration(ctl, k * h, s.theta, s.theta_dot, s.psi,
+                                                                   s.psi_dot, lam)
+                    ctl.reset(k * h, s.theta, s.theta_dot, lam, y_ddot=y_ddot)
+                    need_reset = False
+                answer = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
+                if not np.all(np.isfinite(answer)):
+                    raise ValueError("non-finite torque")
+            except (ConvergenceError, ConfigError, ValueError):
+                answer = ctl.model.K * (s.psi - s.theta)  # the node's holding torque
+            last_torque = answer
+        torque = last_torque if held is None else held[k]
+        out["answer"].append(answer)
+        out["torque"].append(torque)
+        if k + 1 < n_samples or step_after_last:
+            try:  # as the plant node's _advance
+                s = plant.step(s, torque)
+                if not all(np.all(np.isfinite(v)) for v in (s.theta, s.theta_dot, s.psi, s.psi_dot)):
+                    raise FloatingPointError("non-finite state")
+                lam = plant.contact_force(s)
+            except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+                diverged = True
+                break
+    result = {key: np.array(v) for key, v in out.items()}
+    result["diverged"] = diverged
+    return result
 
 
 def _y_of(theta, theta_dot, h, overrides=None):
@@ -156,54 +199,94 @@ def _loop_nodes(ros, helpers, plant_params, controller_params=(), duration_s=DUR
 
 
 def test_drop_1pct_states_lockstep_tracking_within_bounds(ros, helpers):
+    """Lockstep, 4 of 301 states lost (seed 0): the run equals its core emulation to 1e-12 (states, forces and
+    every answer), with the torques the plant held recorded, so that the check holds even if a stall of
+    this process beyond timeout_s made the plant hold a torque once more; the emulation of the losses alone
+    (which the run is when the lost states are the only misses) tracks within about twice what it gives."""
     plant, controller, collector = _loop_nodes(ros, helpers, [
-        Parameter("timeout_s", value=0.3),  # one per lost state; beyond the pauses this VM shows (~0.1 s)
+        Parameter("timeout_s", value=0.5),  # one per lost state; beyond the pauses this VM shows (~0.1 s)
         Parameter("fault.drop_state_probability", value=DROP_P),
         Parameter("fault.seed", value=LOCKSTEP_SEED),
     ])
+    held = _record_held_torques(plant)
     gc.disable()  # no collection pause of this process in the run
     try:
-        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
+        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=60.0)
     finally:
         gc.enable()
-    assert plant.finished.done() and not plant.failure
+    assert plant.finished.done(), f"awaited the end of the run (sample {plant.k} of {plant.steps})"
+    assert not plant.failure
     n = plant.steps
-    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == len(collector.lam) == n, 5.0)
     drops = plant.dropped_steps
     assert drops == [11, 150, 196, 269]
+    answered = [k for k in range(n) if k not in drops]
+    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == len(collector.lam) == n
+                              and sorted(collector.torques) == answered, WAIT_S), (
+        f"awaited {n} joint states, wrenches and {len(answered)} answers: got {len(collector.joints)}, "
+        f"{len(collector.lam)}, {len(collector.torques)}")
     # the plant held the last torque over each lost sample (one timeout each); the controller restarted
-    assert plant.misses == len(drops) and plant.ignored == 0, (list(plant.missed_steps), plant.ignored)
+    missed = list(plant.missed_steps)
+    assert set(drops) <= set(missed) and plant.ignored == 0, (missed, plant.ignored)
+    extra = plant.misses - len(drops)  # answers that came after timeout_s (a stall of this process)
     assert controller.restarts["sample gap"] == len(drops) and controller.lost_samples == len(drops)
     assert controller.errors == 0 and controller.holding == 0
-    answered = [k for k in range(n) if k not in drops]
-    assert helpers.spin_until(ros.executor, lambda: sorted(collector.torques) == answered, 5.0)
 
     theta, theta_dot, lam = collector.arrays(n)
-    expected = emulate(set(drops))
-    np.testing.assert_allclose(theta, expected["theta"], rtol=1e-12, atol=1e-12)  # measured: equal
-    np.testing.assert_allclose(lam, expected["lam"][:, 0], rtol=1e-12, atol=1e-9)
+    run = emulate(set(drops), held=[held[k] for k in range(n)])
+    np.testing.assert_allclose(theta, run["theta"], rtol=1e-12, atol=1e-12)  # measured: equal
+    np.testing.assert_allclose(lam, run["lam"][:, 0], rtol=1e-12, atol=1e-9)
+    answers = np.array([collector.torques[k].torque for k in answered])
+    np.testing.assert_allclose(answers, run["answer"][answered], rtol=1e-12,
+                               atol=1e-12 * np.abs(answers).max())
+    alone = emulate(set(drops))  # the lost states the only misses
+    if extra == 0:
+        np.testing.assert_allclose(theta, alone["theta"], rtol=1e-12, atol=1e-12)
 
     ref = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}})
-    y = _y_of(theta, theta_dot, 0.001)
     after = ref.t >= AFTER_S
-    dy = np.abs(y - ref.y)[after].max()
-    dlam = np.abs(lam - ref.contact_force[:, 0])[after].max()
-    ey = np.abs(y - ref.y_desired)[after].max()
-    elam = np.abs(lam - ref.lambda_desired[:, 0])[after].max()
-    print(f"\nlockstep, states {drops} lost: after {AFTER_S} s max |y - y_nodrop| {dy * 1e3:.3f} mm, "
-          f"|lambda - lambda_nodrop| {dlam:.4f} N; tracking |y - y_d| {ey * 1e3:.3f} mm "
+    dy = np.abs(alone["y"] - ref.y)[after].max()
+    dlam = np.abs(alone["lam"][:, 0] - ref.contact_force[:, 0])[after].max()
+    ey = np.abs(alone["y"] - ref.y_desired)[after].max()
+    elam = np.abs(alone["lam"][:, 0] - ref.lambda_desired[:, 0])[after].max()
+    print(f"\nlockstep, states {drops} lost ({extra} other misses): after {AFTER_S} s max |y - y_nodrop| "
+          f"{dy * 1e3:.3f} mm, |lambda - lambda_nodrop| {dlam:.4f} N; tracking |y - y_d| {ey * 1e3:.3f} mm "
           f"(no drop {np.abs(ref.y - ref.y_desired)[after].max() * 1e3:.3f}), "
           f"|lambda - lambda_d| {elam:.4f} N")
     assert dy < POSITION_BOUND_M and dlam < FORCE_BOUND_N
-    assert ey < POSITION_BOUND_M and elam < FORCE_BOUND_N
-    values = helpers.diag_values(collector.diag["flexjoint_controller"][-1])
-    assert values["restarts: sample gap"] == "4" and values["lost samples"] == "4"
+    assert ey < TRACKING_POSITION_BOUND_M and elam < FORCE_BOUND_N
+
+    def controller_counts():
+        values = helpers.diag_values(collector.diag["flexjoint_controller"][-1])
+        return values["restarts: sample gap"] == "4" and values["lost samples"] == "4"
+
+    assert helpers.spin_until(ros.executor, controller_counts, WAIT_S), "awaited the controller's counts of 4"
     plant_diag = collector.diag["flexjoint_plant"]
-    assert helpers.spin_until(ros.executor, lambda: plant_diag[-1].message == "done", 5.0)
+    assert helpers.spin_until(ros.executor, lambda: plant_diag[-1].message == "done", WAIT_S)
     assert helpers.diag_values(plant_diag[-1])["dropped states (fault injection)"] == "4"
 
 
-def test_drop_1pct_states_realtime_loop_goes_on(ros, helpers):
+def _record_held_torques(plant) -> dict[int, np.ndarray]:
+    """Spy on the plant node: the torque it holds over each sample k (what `_advance` integrates)."""
+    held: dict[int, np.ndarray] = {}
+    advance = plant._advance
+
+    def recording(torque):
+        held[plant.k] = np.array(torque, dtype=float)
+        advance(torque)
+
+    plant._advance = recording
+    return held
+
+
+def test_drop_1pct_states_realtime_run_is_what_its_held_torques_give(ros, helpers):
+    """Realtime, h = 4 ms, samples 18 and 60 lost. A tick that comes late on a busy machine holds the
+    previous torque one more period (the deadbeat torque (17) does not tolerate that delay: with 11 late
+    ticks the force error once reached 1,600 N, other runs diverged). Whatever the late ticks, the run is
+    checked exactly: its states are the core plant's under the torques the plant held (recorded), every
+    answer is the core controller's for the states it got (restarting at the gaps), and a run that stopped
+    (FAILED) is one whose held torques make the core plant diverge at the same sample. The tracking bound
+    is asserted on the run with the lost states as the only misses, which the ROS run equals when no tick
+    was late."""
     h = [Parameter("h_s", value=RT_H)]
     gains = [Parameter(k, value=v) for k, v in RT_GAINS.items()]
     plant, controller, collector = _loop_nodes(ros, helpers, [
@@ -211,37 +294,57 @@ def test_drop_1pct_states_realtime_loop_goes_on(ros, helpers):
         Parameter("fault.drop_state_probability", value=DROP_P),
         Parameter("fault.seed", value=REALTIME_SEED),
     ], controller_params=gains, common=h)
+    held = _record_held_torques(plant)
     gc.disable()  # a collection pause of the test process would make ticks late (extra misses)
     try:
-        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
+        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=60.0)
     finally:
         gc.enable()
-    assert plant.finished.done() and not plant.failure
-    n = plant.steps
-    assert n == 76 and plant.dropped_steps == [18, 60]
-    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == n, 5.0)
-    assert plant.misses >= 2  # the lost samples at least (a late tick is a miss too)
-    assert controller.restarts["sample gap"] >= 2 and controller.lost_samples >= 2
+    assert plant.finished.done(), f"awaited the end of the realtime run (sample {plant.k})"
+    assert plant.steps == 76
+    n = plant.k + 1  # samples published: all of them unless the simulation diverged
+    assert plant.failure or n == plant.steps
+    drops = plant.dropped_steps
+    assert drops == [k for k in (18, 60) if k < n]
+    answered = [k for k in range(n) if k not in drops]
+    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == n
+                              and sorted(collector.torques) == answered, WAIT_S), (
+        f"awaited all {n} joint states and {len(answered)} answers: got {len(collector.joints)}, "
+        f"{len(collector.torques)}")
+    assert sorted(held) == list(range(n))
+    late = plant.misses - len(drops)
+    assert late >= 0 and set(drops) <= set(plant.missed_steps)
+    assert controller.restarts["sample gap"] == len(drops) and controller.lost_samples == len(drops)
+    ov = {"flexjoint_plant": {"h_s": RT_H}, "flexjoint_trajectory": {"h_s": RT_H},
+          "flexjoint_controller": {"h_s": RT_H, **RT_GAINS}}
     theta, theta_dot, lam = collector.arrays(n)
-    ov = {"flexjoint_plant": {"duration_s": DURATION_S, "h_s": RT_H},
-          "flexjoint_trajectory": {"h_s": RT_H}, "flexjoint_controller": {"h_s": RT_H, **RT_GAINS}}
-    ref = simulate("ideal", ov)
-    y = _y_of(theta, theta_dot, RT_H, {"flexjoint_controller": {"h_s": RT_H}})
+    run = emulate(set(drops), overrides=ov, held=[held[k] for k in range(n)],
+                  step_after_last=bool(plant.failure))
+    assert run["diverged"] == bool(plant.failure), (run["diverged"], plant.failure)
+    np.testing.assert_allclose(theta, run["theta"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(lam, run["lam"][:, 0], rtol=1e-12, atol=1e-9 * max(1.0, np.abs(lam).max()))
+    answers = np.array([collector.torques[k].torque for k in answered])
+    np.testing.assert_allclose(answers, run["answer"][answered], rtol=1e-12,
+                               atol=1e-12 * np.abs(answers).max())
+    # every torque held is an answer the controller gave (to this sample, or an earlier one: a late tick), or
+    # the static torque the plant starts with
+    s0 = build_plant(load_params("ideal", ov)["flexjoint_plant"]).state0
+    given = [plant._robot.K * (s0.psi - s0.theta)] + [np.array(collector.torques[j].torque) for j in answered]
+    assert all(any(np.array_equal(held[k], a) for a in given) for k in range(n))
+    ref = simulate("ideal", {**ov, "flexjoint_plant": {"duration_s": DURATION_S, "h_s": RT_H}})
     after = ref.t >= AFTER_S
-    ey = np.abs(y - ref.y_desired)[after].max()
-    elam = np.abs(lam - ref.lambda_desired[:, 0])[after].max()
-    ey_ref = np.abs(ref.y - ref.y_desired)[after].max()
-    elam_ref = np.abs(ref.contact_force - ref.lambda_desired)[after].max()
-    print(f"\nrealtime h 4 ms, states {plant.dropped_steps} lost, {plant.misses} misses: after {AFTER_S} s "
-          f"|y - y_d| {ey * 1e3:.3f} mm (no drop {ey_ref * 1e3:.3f}), "
-          f"|lambda - lambda_d| {elam:.4f} N (no drop {elam_ref:.4f})")
-    assert np.all(np.isfinite(theta))
-    late = plant.misses - len(plant.dropped_steps)
-    if late == 0:
-        assert ey < RT_POSITION_BOUND_M and elam < RT_FORCE_BOUND_N
-    else:  # ticks came late on a loaded machine: a delay the deadbeat torque (17) does not tolerate
-        print(f"realtime: {late} ticks besides the lost states came late; the tracking bound holds only "
-              "for the lost states alone (lockstep test)")
+    alone = emulate({18, 60}, overrides=ov)  # the lost states the only misses
+    ey = np.abs(alone["y"] - ref.y_desired)[after].max()
+    elam = np.abs(alone["lam"][:, 0] - ref.lambda_desired[:, 0])[after].max()
+    print(f"\nrealtime h 4 ms, states {drops} lost, {late} late ticks"
+          + (f", FAILED after sample {n - 1} (as its held torques give)" if plant.failure else "")
+          + f": lost states only: after {AFTER_S} s |y - y_d| {ey * 1e3:.3f} mm, |lambda - lambda_d| "
+          f"{elam:.4f} N (no loss {np.abs(ref.y - ref.y_desired)[after].max() * 1e3:.3f} mm, "
+          f"{np.abs(ref.contact_force - ref.lambda_desired)[after].max():.4f} N)")
+    assert ey < RT_POSITION_BOUND_M and elam < RT_FORCE_BOUND_N
+    if late == 0:  # then the held torques are the answers: the run is the emulation of the losses alone
+        assert not plant.failure
+        np.testing.assert_allclose(theta, alone["theta"], rtol=1e-12, atol=1e-12)
 
 
 def _controller_with_loop(ros, helpers, watchdog_s):
@@ -261,42 +364,61 @@ def _controller_with_loop(ros, helpers, watchdog_s):
 
 
 def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
-    controller, _, loop = _controller_with_loop(ros, helpers, 0.3)
+    """States stop after sample 119: the watchdog (0.5 s) trips, ERROR, a holding command for the last state;
+    when states come back the controller restarts bumplessly and goes back to OK. Counts a stall cannot
+    change: at least one trip, as many holding commands (one per trip, the plant still matched) as
+    restarts after the watchdog."""
+    controller, _, loop = _controller_with_loop(ros, helpers, 0.5)
     for _ in range(120):
         loop.step()
     last = loop.history[-1][0]
-    helpers.spin_for(ros.executor, 0.5)  # the states stop
-    assert controller.watchdog_tripped and controller.watchdog_trips == 1
-    [hold] = loop.holding
+    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_tripped and loop.holding, WAIT_S), (
+        "awaited the controller's watchdog trip and its holding command after the states stopped")
+    hold = loop.holding[-1]
     assert hold.step == 119 and hold.header.frame_id == conversions.HOLDING_FRAME_ID
     np.testing.assert_array_equal(np.array(hold.torque), controller._K * (last.psi - last.theta))
+    def watchdog_error() -> bool:
+        return any(s.level == DiagnosticStatus.ERROR and "watchdog: no state" in s.message
+                   for s in loop.diagnostics)
+
+    assert helpers.spin_until(ros.executor, watchdog_error, WAIT_S), "awaited ERROR 'watchdog: no state'"
     errors = [s for s in loop.diagnostics if s.level == DiagnosticStatus.ERROR]
-    assert errors and "watchdog: no state" in errors[0].message
-    assert helpers.diag_values(errors[0])["watchdog trips"] == "1"
+    assert int(helpers.diag_values(errors[-1])["watchdog trips"]) == controller.watchdog_trips >= 1
     # meanwhile a lockstep plant held the holding command (one timeout); then states come back
     held_before = np.array(loop.torques[119].torque)
     loop.advance(np.array(hold.torque))
     torque = loop.step()
     for _ in range(10):
         loop.step()
-    assert not controller.watchdog_tripped and controller.restarts["after watchdog"] == 1
-    assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, 2.0)
-    assert len(loop.holding) == 1 and all(np.all(np.isfinite(m.torque)) for m in loop.torque_log)
+    trips = controller.watchdog_trips
+    assert not controller.watchdog_tripped and controller.restarts["after watchdog"] == trips
+    assert len(loop.holding) == controller.holding_commands == trips
+    assert all(np.all(np.isfinite(m.torque)) for m in loop.torque_log)
+    first_error = loop.levels().index(DiagnosticStatus.ERROR)
+    assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.OK in loop.levels()[first_error:],
+                              WAIT_S), "awaited OK after the watchdog's ERROR"
     jump = np.abs(torque - np.array(hold.torque)).max()
     print(f"\nwatchdog restart at step 121: torque step {jump:.3g} N m from the holding torque "
-          f"(last controller torque before the stop: {np.abs(held_before).max():.3g} N m)")
-    assert jump < 100.0
+          f"(last controller torque before the stop: {np.abs(held_before).max():.3g} N m), trips {trips}")
+    assert jump < WATCHDOG_RESTART_STEP_NM
 
 
 def test_watchdog_controller_warns_without_state_publisher(ros, helpers):
-    controller, probe, loop = _controller_with_loop(ros, helpers, 0.15)
+    """The state publisher goes away (the run ended): the watchdog trips with WARN 'no state publisher' and
+    sends no holding command."""
+    controller, probe, loop = _controller_with_loop(ros, helpers, 0.5)
     for _ in range(5):
         loop.step()
+    holding_before = len(loop.holding)
+    trips_before = controller.watchdog_trips
     probe.destroy_publisher(loop.state_pub)  # the plant is gone (e.g. the run ended)
-    helpers.spin_for(ros.executor, 0.3)
-    assert controller.watchdog_trips == 1 and loop.holding == []
-    warn = [s for s in loop.diagnostics if "watchdog" in s.message]
-    assert warn and warn[0].level == DiagnosticStatus.WARN and "no state publisher" in warn[0].message
+    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_trips > trips_before, WAIT_S), (
+        "awaited a watchdog trip after the state publisher was destroyed")
+    assert helpers.spin_until(ros.executor, lambda: any("no state publisher" in s.message
+                                                        for s in loop.diagnostics), WAIT_S)
+    warn = [s for s in loop.diagnostics if "no state publisher" in s.message]
+    assert warn[-1].level == DiagnosticStatus.WARN and "watchdog" in warn[-1].message
+    assert len(loop.holding) == holding_before and controller.holding_commands == holding_before
 
 
 def _plant_with_answerer(ros, helpers, params, duration_s):
@@ -327,62 +449,73 @@ def _plant_with_answerer(ros, helpers, params, duration_s):
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_watchdog_plant_trips_when_torques_stop_and_recovers(ros, helpers, mode):
+    """The answers stop mid-run until the plant's watchdog (0.15 s) has tripped and it has held the last
+    torque over a few more samples: ERROR, the misses go on; the answers come back: OK "torques are back",
+    the run completes. Asserted: what a stall cannot change (>= 1 trip, the ERROR then OK sequence, the
+    misses of the pause, the final counts), not counts that depend on how long the timers took."""
     params = [Parameter("watchdog_timeout_s", value=0.15), Parameter("timeout_s", value=0.05),
               Parameter("mode", value=mode)]
     if mode == "realtime":
         params.append(Parameter("h_s", value=RT_H))
-    # realtime: the run lasts its duration in wall time, longer than the pause
-    duration_s = 0.2 if mode == "lockstep" else 0.8
+    # realtime: the run lasts its duration in wall time (at least), longer than the pause
+    duration_s = 0.2 if mode == "lockstep" else 1.5
     plant, _, state = _plant_with_answerer(ros, helpers, params, duration_s=duration_s)
-    assert helpers.spin_until(ros.executor, lambda: plant.k >= 10, 10.0)
+    assert helpers.spin_until(ros.executor, lambda: plant.k >= 10, WAIT_S), "awaited the plant's sample 10"
     state["answer"] = False
-    misses_before, trips_before, diag_before = plant.misses, plant.watchdog_trips, len(state["diag"])
-    helpers.spin_for(ros.executor, 0.4)
-    assert plant.watchdog_tripped and plant.watchdog_trips == trips_before + 1
+    misses_before, diag_before = plant.misses, len(state["diag"])
+    assert helpers.spin_until(ros.executor, lambda: plant.watchdog_tripped
+                              and plant.misses >= misses_before + 3, WAIT_S), (
+        "awaited the plant's watchdog trip and 3 held samples after the answers stopped")
     paused_misses = plant.misses - misses_before
     state["answer"] = True
-    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=20.0)
-    assert plant.finished.done() and not plant.failure
-    assert helpers.spin_until(ros.executor, lambda: state["diag"][-1].message == "done", 5.0)
+    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
+    assert plant.finished.done(), f"awaited the end of the run (sample {plant.k} of {plant.steps})"
+    assert not plant.failure
+    assert helpers.spin_until(ros.executor, lambda: state["diag"][-1].message == "done", WAIT_S)
     levels = [s.level for s in state["diag"]]
-    print(f"\n{mode}: paused 0.4 s: {paused_misses} misses, watchdog trips {plant.watchdog_trips}, "
+    print(f"\n{mode}: answers paused: {paused_misses} misses, watchdog trips {plant.watchdog_trips}, "
           f"diagnostics levels {[int.from_bytes(lv, 'little') for lv in levels]}")
-    # (trips_before is 0 unless this machine stalled the process beyond 0.15 s before the pause)
     assert levels[0] == DiagnosticStatus.OK
     paused = state["diag"][diag_before:]
-    assert paused[0].level == DiagnosticStatus.ERROR and "watchdog" in paused[0].message
-    assert paused[1].level == DiagnosticStatus.OK and paused[1].message == "running: torques are back"
-    expected = 0.4 / (0.05 if mode == "lockstep" else RT_H)
-    assert 0.5 * expected <= paused_misses <= 1.5 * expected + 2, paused_misses
+    errors = [i for i, s in enumerate(paused) if s.level == DiagnosticStatus.ERROR]
+    assert errors and "watchdog" in paused[errors[0]].message, [s.message for s in paused]
+    back = [s for s in paused[errors[0] + 1:] if s.message == "running: torques are back"]
+    assert back and back[0].level == DiagnosticStatus.OK
+    assert plant.watchdog_trips >= 1 and paused_misses >= 3
     final = helpers.diag_values(state["diag"][-1])
-    assert final["watchdog trips"] == str(plant.watchdog_trips) and state["diag"][-1].message == "done"
+    assert final["watchdog trips"] == str(plant.watchdog_trips) and final["misses"] == str(plant.misses)
 
 
 def test_watchdog_holding_command_is_held_by_plant(ros, helpers):
     """A holding command replaces the torque the plant holds (at its next timeout in lockstep); it answers no
     sample: the plant does not advance on it."""
-    plant, pub, state = _plant_with_answerer(ros, helpers, [Parameter("timeout_s", value=0.1)],
+    plant, pub, state = _plant_with_answerer(ros, helpers, [Parameter("timeout_s", value=1.0)],
                                              duration_s=0.03)
-    assert helpers.spin_until(ros.executor, lambda: plant.k >= 5, 10.0)
+    assert helpers.spin_until(ros.executor, lambda: plant.k >= 5, WAIT_S), "awaited the plant's sample 5"
     state["answer"] = False
-    helpers.spin_for(ros.executor, 0.02)
+    helpers.spin_for(ros.executor, 0.02)  # an answer already on its way is taken
     k = plant.k
     s = state["states"][k]
     hold = np.array([1.5, -2.0, 0.5]) + plant._robot.K * (np.array(s.psi) - np.array(s.theta))
     pub.publish(conversions.torque_command_msg(k, s.header.stamp, hold, holding=True))
-    assert helpers.spin_until(ros.executor, lambda: plant.holding_commands == 1, 2.0)
+    assert helpers.spin_until(ros.executor, lambda: plant.holding_commands == 1, WAIT_S), (
+        "awaited the plant taking the holding command")
     assert plant.k == k  # no advance on a holding command
     np.testing.assert_array_equal(plant._held_torque, hold)
-    assert helpers.spin_until(ros.executor, lambda: k + 1 in state["states"], 2.0)  # the timeout: held
+    assert helpers.spin_until(ros.executor, lambda: k + 1 in state["states"], WAIT_S), (
+        f"awaited the plant's timeout at sample {k}")
     state["answer"] = True
     setup = build_plant(load_params("ideal")["flexjoint_plant"])
     current = conversions.flexjoint_state_arrays(s)
     expected = setup.plant.step(PlantState(*current[:4], t_s=k * 0.001, step=k), hold)
     got = np.array(state["states"][k + 1].theta)
     np.testing.assert_allclose(got, expected.theta, rtol=1e-12, atol=1e-14)
-    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=10.0)
-    # misses: sample k (held the holding command) and k + 1 (arrived while the answerer was off)
-    assert plant.misses == 2 and plant.holding_commands == 1 and plant.ignored == 0
+    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
+    assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
+    # held without answer: sample k (the holding command) and k + 1 (its state came while the answerer was
+    # off); a stall beyond timeout_s elsewhere could add misses, never remove these
+    assert {k, k + 1} <= set(plant.missed_steps)
+    assert plant.holding_commands == 1 and plant.ignored == 0
 
 
 class _Relay:
@@ -404,7 +537,7 @@ class _Relay:
 
 
 def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
-    """The state flow to the controller stops for 0.5 s mid-run (lockstep, timeout_s 0.05 s): the plant
+    """The state flow to the controller stops mid-run for 10 samples (lockstep, timeout_s 0.05 s): the plant
     holds the last torque at each timeout and its watchdog (0.15 s) goes ERROR; the controller's watchdog
     (0.2 s) goes ERROR and sends one holding command, which the plant holds from then on; when the flow
     resumes the controller restarts bumplessly, both go back to OK, and the run completes."""
@@ -420,35 +553,58 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     plant = ros.add(PlantNode(cli_args=args, parameter_overrides=duration + [
         Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=0.05),
         Parameter("watchdog_timeout_s", value=0.15)], context=ros.context))
-    assert helpers.spin_until(ros.executor, lambda: plant.k >= 120, 20.0)
+    held = _record_held_torques(plant)
+    assert helpers.spin_until(ros.executor, lambda: plant.k >= 120, WAIT_S), "awaited the plant's sample 120"
     relay.paused = True
-    helpers.spin_for(ros.executor, 0.5)
+    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_tripped and plant.watchdog_tripped
+                              and plant.holding_commands >= 1 and len(relay.withheld) >= PAUSE_SAMPLES,
+                              WAIT_S), (
+        f"awaited both watchdogs' trips, the plant taking the controller's holding command and "
+        f"{PAUSE_SAMPLES} states withheld (got {len(relay.withheld)})")
     relay.paused = False
-    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
-    assert plant.finished.done() and not plant.failure
+    ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
+    assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
+    assert not plant.failure
     withheld = relay.withheld
-    assert len(withheld) >= 5
+    assert withheld == list(range(withheld[0], withheld[-1] + 1))  # consecutive: the pause
     # one trip each (more only if this machine stalls the process beyond a watchdog timeout)
     assert controller.watchdog_trips >= 1 and controller.holding_commands == controller.watchdog_trips
     assert controller.restarts["after watchdog"] == controller.watchdog_trips and controller.errors == 0
     assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.holding_commands
-    assert plant.misses >= len(withheld)
-    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == plant.steps, 5.0)
+    assert set(withheld) <= set(plant.missed_steps)
+    n = plant.steps
+    answered = [k for k in range(n) if k not in withheld]
+    assert helpers.spin_until(ros.executor, lambda: len(collector.joints) == n
+                              and sorted(collector.torques) == answered, WAIT_S), (
+        f"awaited {n} joint states and {len(answered)} answers")
     for name in ("flexjoint_plant", "flexjoint_controller"):
         levels = collector.levels(name)
         first_error = levels.index(DiagnosticStatus.ERROR)
         assert DiagnosticStatus.OK in levels[first_error + 1:], (name, levels)
-    theta, theta_dot, lam = collector.arrays(plant.steps)
+    # the run exactly: the core plant under the torques the plant held (holding commands and late answers
+    # included), the core controller answering the states it got and restarting where the node did
+    restarted = {int(m.group(1)) for s in collector.diag["flexjoint_controller"]
+                 if (m := re.match(r"restarted bumplessly at step (\d+)", s.message))}
+    resumed = withheld[-1] + 1
+    assert resumed in restarted and len(restarted) == sum(controller.restarts.values()) - 1, restarted
+    theta, theta_dot, lam = collector.arrays(n)
+    run = emulate(set(withheld), held=[held[k] for k in range(n)], restarts=restarted)
+    np.testing.assert_allclose(theta, run["theta"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(lam, run["lam"][:, 0], rtol=1e-12, atol=1e-9)
+    answers = np.array([collector.torques[k].torque for k in answered])
+    np.testing.assert_allclose(answers, run["answer"][answered], rtol=1e-12,
+                               atol=1e-12 * np.abs(answers).max())
     ref = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}})
     y = _y_of(theta, theta_dot, 0.001)
-    resumed = withheld[-1] + 1
-    restart_jump = np.abs(np.array(collector.torques[resumed].torque)
-                          - np.array(collector.torques[withheld[0] - 1].torque)).max()
-    end = slice(plant.steps - 20, plant.steps)
+    before = answers[answered.index(withheld[0] - 1)]
+    restart_jump = np.abs(answers[answered.index(resumed)] - before).max()
+    end = slice(n - 20, n)
     ey_end = np.abs(y - ref.y_desired)[end].max()
     elam_after = np.abs(lam - ref.lambda_desired[:, 0])[resumed:].max()
-    print(f"\nstates {withheld[0]}..{withheld[-1]} withheld: plant misses {plant.misses}, restart at "
-          f"{resumed}, |y - y_d| over the last 20 samples {ey_end * 1e3:.3f} mm, "
+    print(f"\nstates {withheld[0]}..{withheld[-1]} withheld: plant misses {plant.misses}, restarts at "
+          f"{sorted(restarted)}, |y - y_d| over the last 20 samples {ey_end * 1e3:.3f} mm, "
           f"max |lambda - lambda_d| after the restart {elam_after:.3f} N, "
           f"torque step at the restart vs the last one before the pause {restart_jump:.3g} N m")
-    assert np.all(np.isfinite(theta)) and ey_end < 0.02
+    assert np.all(np.isfinite(theta))
+    assert ey_end < PAUSE_END_POSITION_BOUND_M and elam_after < PAUSE_FORCE_BOUND_N
+    assert restart_jump < PAUSE_RESTART_STEP_NM
