@@ -10,9 +10,11 @@ The cases run a few at a time in one module fixture (each process takes ~0.7 s o
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import rclpy
@@ -160,14 +162,25 @@ def results(tmp_path_factory):
     probe = rclpy.create_node("fj_rel_bad_params_probe", context=context)
     executor.add_node(probe)
     heard: list[str] = []
-    for msg_type, topic, qos in (
+    listened = (
         (FlexJointState, topics.STATE, topics.LOOP_QOS),
         (TorqueCommand, topics.TORQUE, topics.LOOP_QOS),
         (HybridReference, topics.REFERENCE, topics.LOOP_QOS),
         (HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS),
         (DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS),
-    ):
+    )
+    for msg_type, topic, qos in listened:
         probe.create_subscription(msg_type, topic, lambda _m, t=topic: heard.append(t), qos)
+    control = _positive_control(probe, executor, heard, files)
+    heard.clear()
+    seen_publishers: set[tuple[str, str]] = set()  # (node, topic) of any publisher in the graph meanwhile
+
+    def watch_graph() -> None:
+        for _, topic, _ in listened:
+            for info in probe.get_publishers_info_by_topic(topic):
+                if info.node_name != probe.get_name():
+                    seen_publishers.add((info.node_name, topic))
+
     pending = list(CASES)
     running: dict[str, tuple[subprocess.Popen, float]] = {}
     out: dict[str, tuple[int, str, str, float]] = {}
@@ -181,6 +194,7 @@ def results(tmp_path_factory):
                                         stderr=subprocess.PIPE, text=True, env=env)
                 running[case] = (proc, time.monotonic())
             executor.spin_once(timeout_sec=0.02)
+            watch_graph()
             for case, (proc, t0) in list(running.items()):
                 if proc.poll() is None and time.monotonic() - t0 < EXIT_WITHIN_S:
                     continue
@@ -192,6 +206,7 @@ def results(tmp_path_factory):
         deadline = time.monotonic() + 0.3  # anything still in flight
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
+            watch_graph()
     finally:
         for proc, _ in running.values():
             proc.kill()
@@ -199,12 +214,43 @@ def results(tmp_path_factory):
         executor.shutdown()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
-    return out, heard
+    return SimpleNamespace(out=out, heard=heard, seen_publishers=seen_publishers, control=control)
+
+
+def _positive_control(probe, executor, heard, files, timeout_s: float = 60.0) -> float:
+    """A valid trajectory node started the way the cases are: the probe must see its publishers in the graph
+    and hear its latched trajectory (so the probe's silence during the cases means something); it is then
+    stopped and its publishers awaited gone. Returns the seconds from its start to the first message."""
+    proc = subprocess.Popen(_command("trajectory_node", "h_s:=0.001", files), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+
+    def spin_until(predicate) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    try:
+        matched = spin_until(lambda: probe.count_publishers(topics.TRAJECTORY) > 0
+                             and topics.TRAJECTORY in heard)
+        assert matched, f"positive control: awaited a valid trajectory node's trajectory for {timeout_s} s"
+        first_message_s = time.monotonic() - t0
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+    assert spin_until(lambda: probe.count_publishers(topics.TRAJECTORY) == 0), (
+        "positive control: awaited the stopped trajectory node's publisher gone from the graph")
+    return first_message_s
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_bad_parameter_exits_at_start_with_one_line(results, case):
-    out, heard = results
+    out, heard = results.out, results.heard
     returncode, stdout, stderr, elapsed = out[case]
     exe, assignment, name, accepted = CASES[case]
     lines = stderr.strip().splitlines()
@@ -216,5 +262,8 @@ def test_bad_parameter_exits_at_start_with_one_line(results, case):
     assert accepted in accepted_part, line
     assert "Traceback" not in stderr and stdout == ""
     assert elapsed < EXIT_WITHIN_S
+    # a valid node started this way was heard after results.control s; refused ones created no publisher
+    # (none in the graph) and sent nothing
     assert heard == [], f"a refused node published: {heard}"
-    print(f"\n{case} ({elapsed:.2f} s): {line}")
+    assert results.seen_publishers == set(), f"a refused node created publishers: {results.seen_publishers}"
+    print(f"\n{case} ({elapsed:.2f} s): {line} (a valid node heard after {results.control:.2f} s)")
