@@ -31,7 +31,7 @@ from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 PARALLEL = 4
-EXIT_WITHIN_S = 10.0  # measured ~0.7 s each alone; generous for a loaded 2-core machine
+EXIT_WITHIN_S = 30.0  # a hang detector, not a speed check: ~0.7 s each alone, 8.8 s seen on a loaded machine
 NODES = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",
          "trajectory_node": "flexjoint_trajectory"}
 PKG = {"plant_node": "flexjoint_plant", "controller_node": "flexjoint_controller",

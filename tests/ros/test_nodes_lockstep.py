@@ -177,12 +177,20 @@ def test_realtime_mode_runs_on_the_wall_clock():
         )
         nodes.append(plant)
         executor.add_node(plant)
-        executor.spin_until_future_complete(plant.finished, timeout_sec=10.0)
-        assert plant.finished.done() and not plant.failure
+        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
+        assert plant.finished.done(), f"awaited the end of the realtime run (sample {plant.k})"
+        assert not plant.failure
         assert (plant.steps, plant.k) == (26, 25)
-        assert 0 <= plant.misses <= plant.steps
         assert plant.wall_time_s >= 0.1 - 0.004  # the steady-clock timer paces the run
-        assert controller.samples >= plant.steps - plant.misses - 1
+        # every tick is a sample: answered in time, or a miss (held the last torque), each counted once
+        missed = list(plant.missed_steps)
+        assert len(missed) == plant.misses and missed == sorted(set(missed))
+        assert set(missed) <= set(range(plant.steps))
+        # late or not, every state reached the controller and was answered, none refused, one start
+        assert _spin_until(executor, lambda: controller.samples == plant.steps, 10.0), (
+            f"awaited the controller's answers to all {plant.steps} states: {controller.samples}")
+        assert controller.rejected == 0 and controller.errors == 0 and controller.holding == 0
+        assert sum(controller.restarts.values()) == 1 and controller.restarts["start"] == 1
     finally:
         executor.shutdown()
         for node in nodes:
