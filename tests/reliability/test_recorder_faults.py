@@ -25,6 +25,7 @@ from types import SimpleNamespace
 
 import pytest
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -42,6 +43,7 @@ CHUNK = 16 * 1024
 SMALLEST_RECORD = 43  # MCAP message record of a /clock message: 31 B of record header + 12 B of CDR
 FSIZE_MID_RUN = 100_000
 KILL_AT = 250
+WAIT_S = 60.0  # deadline of a wait on the recorders or the loop (a busy machine stalls)
 AT_ONCE_S = 20.0  # a refused start exits within this: measured ~1 s (the imports), 5-10 s on a loaded machine
 # a domain of its own (leased for the session): a killed recorder stays in the graph for its lease (20 s)
 OWN_DOMAIN = lease_domains(1).id
@@ -138,13 +140,23 @@ def run(tmp_path_factory, helpers):
         recs["D"] = _recorder(helpers, tmp, "D", bag=tmp / "a_file" / "bag")  # under a regular file
         recs["F"] = _recorder(helpers, tmp, "F", chunk=CHUNK, fsize=0)
         killed = None
-        while not plant.finished.done():
+        deadline = time.monotonic() + WAIT_S
+        while not plant.finished.done() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.005)
             note_exits()
             if killed is None and plant.k >= KILL_AT:
                 recs["C"].proc.send_signal(signal.SIGKILL)
                 killed = (time.time_ns(), plant.k)
-        spin_until(lambda: False, 0.5)  # let the recorders take what is queued
+        assert plant.finished.done(), f"awaited the end of the run for {WAIT_S} s (sample {plant.k})"
+        # every message of the loop's publishers acknowledged by the live recorders (KEEP_ALL: a message is
+        # acknowledged once a recorder's subscription queue holds it; on a stop signal the recorder takes
+        # every queued message before it closes the bag) instead of a fixed wait
+        t_acked = time.monotonic()
+        unacked = [(node.get_name(), pub.topic_name) for node in nodes for pub in node.publishers
+                   if not pub.wait_for_all_acked(Duration(seconds=WAIT_S))]
+        # (~19 s: the SIGKILLed recorder C's reader stays matched until its participant's lease expires)
+        print(f"\nloop publishers acknowledged in {time.monotonic() - t_acked:.2f} s")
+        assert not unacked, f"awaited the recorders' acknowledgements for {WAIT_S} s: not from {unacked}"
         note_exits()
         recs["A"].proc.send_signal(signal.SIGINT)
         recs["B"].proc.send_signal(signal.SIGTERM)
@@ -249,7 +261,8 @@ def test_recorder_full_disk_mid_run_fault_exits_3_bag_readable(run):
     handed = int(re.search(r"write failed after (\d+) messages", line).group(1))
     readable = sum(len(v) for v in got.values())
     assert handed - CHUNK // SMALLEST_RECORD <= readable <= handed  # lost: the chunk being written
-    assert rec.ended is not None and rec.ended < time.monotonic()
+    # (an assertion `ended < time.monotonic()` stood here: true of any exit; the status 3 above already says
+    # it stopped by itself: E is sent no signal, a kill at the end would give -9)
     print(f"\ndisk full at {FSIZE_MID_RUN} B: recorder exited 3, {len(steps)} states readable ({line})")
     assert run.plant.misses == 0  # the loop did not notice
 
