@@ -235,8 +235,9 @@ def _publish_states(node, executor, topic: str, n: int) -> float:
     for i in range(n):
         pub.publish(_state(i))
     rate = n / (time.perf_counter() - t0)
-    assert pub.wait_for_all_acked(Duration(seconds=10.0))
-    time.sleep(0.5)  # acknowledged means queued in the recorder's reader; let its callbacks take them
+    # acknowledged means queued in the recorder's KEEP_ALL subscription, and a stop signal makes the recorder
+    # take every queued message before it closes the bag: no wait beyond the acknowledgements
+    assert pub.wait_for_all_acked(Duration(seconds=60.0)), f"awaited the recorder's acknowledgements of {n}"
     return rate
 
 
