@@ -1,0 +1,229 @@
+"""Start-order faults a user meets (docs/reliability.md, "Start order"), each with the behaviour documented:
+
+- the controller started long before the plant: the run is the one simulate() gives, bitwise;
+- the plant restarted mid-run (a new run): the controller sees the sample index go back, restarts from rest
+  at k = 0, and the new run's torques are simulate()'s;
+- the trajectory node restarted with a different trajectory mid-run: the controller rebuilds on the new
+  trajectory and restarts bumplessly at the next state, then tracks the new targets.
+
+The controller and trajectory nodes run as the installed executables where the start order between processes
+is the point (discovery of an old participant by a new one); the plant runs in this process so that it can be
+stopped and restarted, paused, and its samples compared.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.parameter import Parameter
+
+from flexjoint_controller import conversions, topics
+from flexjoint_controller.controller_node import RESTART_TRAJECTORY, ControllerNode
+from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.simulation import load_params, simulate
+from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_plant.plant_node import PlantNode
+
+DURATION_S = 0.3
+WAIT_S = 60.0  # deadline of a wait on another process or node (a busy machine stalls)
+# how long the controller runs before the plant starts; 3 s here (discovery announcements come every 0.25 s
+# with the test profile), run by hand with FLEXJOINT_TEST_CONTROLLER_LEAD_S=10 for the documented case
+CONTROLLER_LEAD_S = float(os.environ.get("FLEXJOINT_TEST_CONTROLLER_LEAD_S", "3.0"))
+RTOL = 1e-12
+NEW_FORCE_N = 40.0  # the restarted trajectory node's force target (the scenario's: 50 N)
+# the torque step at the restart on the new trajectory (k = 101, the force target 10 N below the force the
+# plant holds): measured 90.1 N m, against a largest sample-to-sample step of 46.5 N m in the undisturbed run;
+# bound about twice the measurement
+NEW_TRAJECTORY_RESTART_STEP_NM = 180.0
+
+
+class _Samples:
+    """Every /flexjoint/state and answer (TorqueCommand, not holding) by step; `reset` starts a new run."""
+
+    def __init__(self, node):
+        self.states: dict[int, FlexJointState] = {}
+        self.torques: dict[int, TorqueCommand] = {}
+        self.lam: dict[int, float] = {}
+        node.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
+        node.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, topics.LOOP_QOS)
+        node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, self._on_wrench, topics.LOOP_QOS)
+
+    def _on_state(self, msg):
+        self.states[msg.step] = msg
+
+    def _on_torque(self, msg):
+        if not conversions.is_holding_command(msg):
+            self.torques[msg.step] = msg
+
+    def _on_wrench(self, msg):
+        self.lam[int(round(conversions.stamp_ns(msg.header.stamp) * 1e-6))] = msg.wrench.force.x
+
+    def reset(self):
+        self.states, self.torques, self.lam = {}, {}, {}
+
+    def complete(self, n: int) -> bool:
+        return sorted(self.states) == sorted(self.torques) == list(range(n))
+
+    def arrays(self, n: int):
+        theta = np.array([self.states[k].theta for k in range(n)])
+        torque = np.array([self.torques[k].torque for k in range(n)])
+        return theta, torque
+
+
+def _start(helpers, exe: str, pkg: str, *params: str) -> subprocess.Popen:
+    cmd = [helpers.executable(pkg, exe), *helpers.params_file_args()]
+    for p in params:
+        cmd += ["-p", p]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _plant(ros, **overrides) -> PlantNode:
+    values = {"duration_s": DURATION_S, "wait_for_subscribers": 1, "timeout_s": 30.0, **overrides}
+    return ros.add(PlantNode(cli_args=_args(), context=ros.context,
+                             parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]))
+
+
+def _args():
+    from flexjoint_core.simulation import scenario_path
+
+    return ["--ros-args", "--params-file", str(scenario_path("ideal"))]
+
+
+def _assert_equals_simulate(samples: _Samples, n: int) -> None:
+    ref = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}})
+    assert ref.t.size == n
+    theta, torque = samples.arrays(n)
+    np.testing.assert_allclose(theta, ref.theta, rtol=RTOL, atol=RTOL * np.abs(ref.theta).max())
+    np.testing.assert_allclose(torque, ref.torque, rtol=RTOL, atol=RTOL * np.abs(ref.torque).max())
+
+
+def _stop_all(helpers, procs) -> list[tuple[str, str]]:
+    return [helpers.stop_process(p) for p in procs]
+
+
+def test_start_order_controller_long_before_plant_run_equals_simulate(ros, helpers):
+    """Controller and trajectory node started CONTROLLER_LEAD_S before the plant: the controller takes the
+    trajectory and waits (no state yet: its watchdog is not armed, nothing is published); the plant starts
+    once it has matched the controller; every sample is answered, and the run is simulate()'s bitwise."""
+    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}"),
+             _start(helpers, "controller_node", "flexjoint_controller")]
+    try:
+        probe = ros.probe("fj_start_order_probe")
+        samples = _Samples(probe)
+        torque_sub = probe.create_subscription(TorqueCommand, topics.TORQUE, lambda _m: None,
+                                               topics.LOOP_QOS)
+        assert helpers.spin_until(ros.executor, lambda: torque_sub.get_publisher_count() > 0
+                                  or any(p.poll() is not None for p in procs), WAIT_S), (
+            "awaited the controller process's torque publisher")
+        assert all(p.poll() is None for p in procs), _stop_all(helpers, procs)
+        helpers.spin_for(ros.executor, CONTROLLER_LEAD_S)
+        assert samples.torques == {}  # no state yet: nothing answered, no holding command
+        plant = _plant(ros)
+        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
+        assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
+        assert not plant.failure and plant.misses == 0 and plant.ignored == 0
+        n = plant.steps
+        assert helpers.spin_until(ros.executor, lambda: samples.complete(n), WAIT_S), (
+            f"awaited {n} states and answers: {len(samples.states)}, {len(samples.torques)}")
+        _assert_equals_simulate(samples, n)
+        print(f"\ncontroller started {CONTROLLER_LEAD_S:g} s before the plant: {n} samples equal to "
+              "simulate()")
+    finally:
+        outputs = _stop_all(helpers, procs)
+    assert all(p.returncode == 0 for p in procs), outputs
+
+
+def test_start_order_plant_restarted_mid_run_new_run_equals_simulate(ros, helpers):
+    """The plant stopped at sample >= 100 and a new plant started (a new run from the initial state): the
+    controller sees the sample index go back, restarts from rest at k = 0 (`restarts: step went back`), and
+    the new run's torques are simulate()'s bitwise. (The controller's watchdog is set long here: with the
+    default 2 s a slower restart trips it first and the reason reads `after watchdog`, the same reset at
+    k = 0.)"""
+    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}")]
+    controller = ros.add(ControllerNode(cli_args=_args(), context=ros.context,
+                                        parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)]))
+    try:
+        samples = _Samples(ros.probe("fj_start_order_probe"))
+        assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, WAIT_S), (
+            "awaited the trajectory from the trajectory node's process")
+        first = _plant(ros)
+        assert helpers.spin_until(ros.executor, lambda: first.k >= 100, WAIT_S), (
+            "awaited the first run's sample 100")
+        stopped_at = first.k
+        ros.executor.remove_node(first)
+        first.destroy_node()  # the plant goes away mid-run (stopped, or crashed)
+        samples.reset()
+        second = _plant(ros)
+        ros.executor.spin_until_future_complete(second.finished, timeout_sec=WAIT_S)
+        assert second.finished.done(), f"awaited the end of the new run (sample {second.k})"
+        assert not second.failure and second.misses == 0
+        n = second.steps
+        assert helpers.spin_until(ros.executor, lambda: samples.complete(n), WAIT_S), (
+            f"awaited {n} states and answers of the new run")
+        assert controller.restarts["step went back"] == 1 and controller.restarts["start"] == 1
+        assert sum(controller.restarts.values()) == 2 and controller.errors == 0 and controller.rejected == 0
+        _assert_equals_simulate(samples, n)
+        print(f"\nplant stopped at sample {stopped_at} and restarted: the new run's {n} samples equal "
+              "simulate()")
+    finally:
+        outputs = _stop_all(helpers, procs)
+    assert all(p.returncode == 0 for p in procs), outputs
+
+
+def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, helpers):
+    """Mid-run (the plant paused at sample >= 100), the trajectory node is stopped and started again with a
+    different trajectory (force target 40 N): the controller rebuilds on it when its latched message arrives
+    and restarts bumplessly at the next state (`restarts: new trajectory`); the run completes and tracks the
+    new force target."""
+    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}")]
+    controller = ros.add(ControllerNode(cli_args=_args(), context=ros.context,
+                                        parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)]))
+    try:
+        samples = _Samples(ros.probe("fj_start_order_probe"))
+        assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, WAIT_S), (
+            "awaited the first trajectory from the trajectory node's process")
+        old = controller.controller
+        plant = _plant(ros, watchdog_timeout_s=60.0)
+        assert helpers.spin_until(ros.executor, lambda: plant.k >= 100, WAIT_S), "awaited the plant's k = 100"
+        ros.executor.remove_node(plant)  # the loop waits (lockstep) while the trajectory node restarts
+        paused_at = plant.k
+        _stop_all(helpers, procs)
+        procs.append(_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}",
+                            f"flexjoint_trajectory:trajectory.force_n:={NEW_FORCE_N}"))
+        assert helpers.spin_until(ros.executor, lambda: controller.controller is not old, WAIT_S), (
+            "awaited the controller's rebuild on the restarted trajectory node's trajectory")
+        assert controller._reset_reason == RESTART_TRAJECTORY
+        ros.executor.add_node(plant)
+        ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
+        assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
+        assert not plant.failure and plant.misses == 0
+        n = plant.steps
+        assert helpers.spin_until(ros.executor, lambda: samples.complete(n) and len(samples.lam) == n,
+                                  WAIT_S), f"awaited {n} states, answers and wrenches"
+        new = build_trajectory(load_params(
+            "ideal", {"flexjoint_trajectory": {"trajectory.force_n": NEW_FORCE_N}})["flexjoint_trajectory"])
+        got = controller.controller.trajectory
+        for t in np.linspace(0.0, 0.7, 71):  # the same profiles (the channel names are the node's)
+            np.testing.assert_array_equal(got.force_derivatives(t), new.force_derivatives(t))
+            np.testing.assert_array_equal(got.motion_derivatives(t), new.motion_derivatives(t))
+        assert controller.restarts["new trajectory"] == 1 and controller.restarts["start"] == 1
+        assert sum(controller.restarts.values()) == 2 and controller.errors == 0
+        restart = paused_at + 1  # the first state after the new trajectory
+        _, torque = samples.arrays(n)
+        ref = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}})
+        np.testing.assert_allclose(torque[:restart], ref.torque[:restart], rtol=RTOL,
+                                   atol=RTOL * np.abs(ref.torque).max())  # before: the old trajectory's run
+        step = np.abs(torque[restart] - torque[restart - 1]).max()
+        undisturbed = np.abs(np.diff(ref.torque, axis=0)).max()
+        lam_end = samples.lam[n - 1]
+        print(f"\ntrajectory node restarted (force {NEW_FORCE_N:g} N) while the plant waited at sample "
+              f"{paused_at}: torque step at the restart {step:.3g} N m (largest undisturbed step "
+              f"{undisturbed:.3g} N m), lambda at the end {lam_end:.3f} N")
+        assert step < NEW_TRAJECTORY_RESTART_STEP_NM
+        assert abs(lam_end - NEW_FORCE_N) < 0.5
+    finally:
+        outputs = _stop_all(helpers, procs)
+    assert all(p.returncode == 0 for p in procs if p.returncode is not None), outputs
