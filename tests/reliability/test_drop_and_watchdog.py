@@ -3,9 +3,11 @@
 Lost states: the plant's fault injection (fault.drop_state_probability = 0.01, fault.seed) drops 1 % of the
 /flexjoint/state messages. Lockstep: the plant's timeout holds the last torque over the lost sample and counts
 a miss; the controller sees the sample index jump k -> k + 2 and restarts bumplessly from the state it has
-(`bumpless.task_acceleration`). The run is reproduced exactly by `emulate` (the same operations in the core),
-and its tracking is compared with the loss-free simulate(). Realtime: the plant's timer holds the last torque;
-the same restart; the loop goes on.
+(`bumpless.restart_point` with the held torque the state reports). Each run is checked exactly against
+`emulate` (the same operations in the core) under the torques the plant node held, recorded, so that a
+stall of this process (an answer after timeout_s, a late realtime tick) changes what is compared, never
+whether the comparison holds; the bounds are asserted on the emulation of the losses alone, which the run is
+when nothing else was late. Realtime: the plant's timer holds the latest torque; the same restarts.
 
 Watchdogs: the controller (no state for watchdog_timeout_s: ERROR, one holding command T = -K (theta - psi),
 then a bumpless restart when states return) and the plant (no torque answer for watchdog_timeout_s: ERROR,
@@ -26,10 +28,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from flexjoint_controller import conversions, topics
-from flexjoint_controller.bumpless import task_acceleration
-from flexjoint_controller.controller_node import ControllerNode
+from flexjoint_controller.controller_node import NOT_APPLIED_TOLERANCE, ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
+from flexjoint_core.bumpless import restart_point
 from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
@@ -43,43 +45,49 @@ DROP_P = 0.01
 LOCKSTEP_SEED = 0  # drops samples 11, 150, 196, 269 of 301
 REALTIME_SEED = 17  # drops samples 18, 60 of 76 (h = 4 ms)
 # Bounds for 1 % lost states, about twice what the lockstep run with seed 0 gives (it equals its core
-# emulation to 1e-12): after 0.15 s max |y - y_nodrop| 0.449 mm, |lambda - lambda_nodrop| 0.0385 N;
-# tracking |y - y_d| 0.721 mm (0.55 mm without loss), |lambda - lambda_d| 0.0393 N. (Over 40 seeds the
-# emulation gives up to 7.1 mm and 0.082 N: docs/reliability.md.)
-POSITION_BOUND_M = 1.0e-3
-TRACKING_POSITION_BOUND_M = 1.5e-3
-FORCE_BOUND_N = 0.08
+# emulation to 1e-12), restarting from the state's rates (bumpless.restart_point): after 0.15 s max
+# |y - y_nodrop| 0.035 mm, |lambda - lambda_nodrop| 0.098 N; tracking |y - y_d| 0.556 mm (0.552 mm without
+# loss), |lambda - lambda_d| 0.098 N. (Restarting with zero rates it was 0.449 mm, 0.0385 N, 0.721 mm and
+# 0.0393 N.)
+POSITION_BOUND_M = 7e-5
+TRACKING_POSITION_BOUND_M = 1.1e-3
+FORCE_BOUND_N = 0.2
 RT_H = 0.004
 # realtime at h = 4 ms (what rclpy sustains here) with alpha, beta scaled: the loss-free run's own errors
 # after 0.15 s are 51.7 mm and 0.41 N (the low bandwidth); with samples 18 and 60 lost (the core emulation,
-# which the run equals when no tick is late) 70.4 mm and 1.97 N. Ticks that come late besides the lost ones
-# (a loaded machine) delay the torque by a sample: 7.5 N with 6 such misses, 1600 N with 11; the test checks
-# such runs exactly against the torques the plant held, the bound on the emulation of the losses alone.
-RT_POSITION_BOUND_M = 0.1
-RT_FORCE_BOUND_N = 4.0
+# which the run equals when no tick is late) 54.7 mm and 7.76 N (restarting with zero rates: 70.4 mm and
+# 1.97 N). Ticks that come late besides the lost ones (a loaded machine) hold a torque one period more; the
+# test checks such runs exactly against the torques the plant held, the bound on the emulation of the losses
+# alone.
+RT_POSITION_BOUND_M = 0.11
+RT_FORCE_BOUND_N = 15.0
 RT_GAINS = {"gains.alpha_rad_s": [12.5], "gains.beta_rad_s": [150.0]}  # alpha h, beta h as at 1 ms
 # the watchdog tests, about twice what was measured: the torque step at the controller's restart from its
 # holding torque 47.7 N m; the relay pause of 10 states (the plant holding the last torque, then the
-# controller's holding command, for as many samples as the timers give: 10-18 misses in 6 runs): the step at
-# the restart against the last torque before the pause 54-77 N m, |lambda - lambda_d| after the restart
-# 3.0-7.2 N, |y - y_d| over the last 20 samples 0.024-0.23 mm
+# controller's holding command, for as many samples as the timers give: 10-15 misses), restarting from the
+# state's rates: the step at the restart against the last torque before the pause 7.5-14 N m (zero-rate
+# restarts: 54-77 N m), |lambda - lambda_d| from the restart to the next one 8.0-9.5 N, |y - y_d| over the
+# last 20 samples 0.039-0.069 mm (6 runs)
 WATCHDOG_RESTART_STEP_NM = 100.0
 PAUSE_SAMPLES = 10  # states withheld by the relay (at least), one per plant timeout_s (0.05 s)
-PAUSE_RESTART_STEP_NM = 150.0
-PAUSE_END_POSITION_BOUND_M = 5e-4
-PAUSE_FORCE_BOUND_N = 15.0
+PAUSE_RESTART_STEP_NM = 30.0
+PAUSE_END_POSITION_BOUND_M = 1.5e-4
+PAUSE_FORCE_BOUND_N = 20.0
 
 
 def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_last=False, restarts=None):
-    """The loop with the states of `drops` lost, in the core: the controller answers every state it gets and
-    restarts at the next state after a gap as the node does (`bumpless.task_acceleration`; a failed step is
-    answered with the holding torque -K (theta - psi), the next state retrying a failed restart). The plant
-    holds over sample k `held[k]` if given (what a realtime plant really held, late answers included; the
-    run has len(held) samples), else the answer to k, or the last torque over a lost sample (lockstep).
+    """The loop with the states of `drops` lost, in the core, the controller doing what the node does: it
+    answers every state it gets; it restarts (`bumpless.restart_point` from the state and the held torque
+    the state reports; at k = 0 from rest) at the first state, after a gap, and at a state whose reported
+    held torque is not its last answer (`torque not applied`: a late answer); a failed step is answered with
+    the holding torque -K (theta - psi), a failed restart retried at the next state. The plant holds over
+    sample k `held[k]` if given (what the plant node really held, late answers and holding commands
+    included; the run then has len(held) samples), else the answer to k, or the last torque over a lost
+    sample (lockstep); each state reports the torque held over the period before it.
+    `restarts`: the samples at which the node restarted, if known (e.g. after its watchdog), instead.
     Returns theta, theta_dot, lambda, the torque held, the controller's answer (NaN where none), y per
     sample, and `diverged`: a plant step failed as the plant node's does (with step_after_last, the step
-    after the last sample too). `restarts`: the samples at which the controller restarted, if known (e.g.
-    after its watchdog, with or without a gap); by default, the first state after each gap."""
+    after the last sample too)."""
     ov = {"flexjoint_plant": {"duration_s": duration_s}}
     for node, values in (overrides or {}).items():
         ov.setdefault(node, {}).update(values)
@@ -89,9 +97,9 @@ def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_
     ctl = build_controller(cp, build_trajectory(tp))
     plant, s, h = setup.plant, setup.state0, pp["h_s"]
     n_samples = int(round(duration_s / h)) + 1 if held is None else len(held)
-    last_torque = setup.robot.K * (s.psi - s.theta)
+    last_torque = reported = setup.robot.K * (s.psi - s.theta)  # the static torque the plant starts with
     out = {"theta": [], "theta_dot": [], "lam": [], "torque": [], "answer": [], "y": []}
-    last, need_reset, diverged = -1, True, False
+    last, last_sent, need_reset, diverged = -1, None, True, False
     lam = plant.contact_force(s)
     for k in range(n_samples):
         out["theta"].append(s.theta)
@@ -100,23 +108,33 @@ def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
         answer = np.full(setup.robot.n, np.nan)
         if k not in drops:
-            need_reset = need_reset or (k > last + 1 if restarts is None else k in restarts)
+            if restarts is not None:
+                need_reset = need_reset or k in restarts
+            elif last >= 0 and not need_reset:
+                scale = max(1.0, float(np.abs(last_sent).max()))
+                not_applied = float(np.abs(reported - last_sent).max()) > NOT_APPLIED_TOLERANCE * scale
+                need_reset = k > last + 1 or not_applied
             last = k
             try:
                 if need_reset:
-                    y_ddot = None if k == 0 else task_acceleration(ctl, k * h, s.theta, s.theta_dot, s.psi,
-                                                                   s.psi_dot, lam)
-                    ctl.reset(k * h, s.theta, s.theta_dot, lam, y_ddot=y_ddot)
+                    if k == 0:
+                        ctl.reset(0.0, s.theta, s.theta_dot, lam)
+                    else:
+                        point = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam,
+                                              reported)
+                        ctl.reset(k * h, s.theta, s.theta_dot, lam, point.y_ddot, point.y_dddot,
+                                  point.lambda_dot)
                     need_reset = False
                 answer = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
                 if not np.all(np.isfinite(answer)):
                     raise ValueError("non-finite torque")
             except (ConvergenceError, ConfigError, ValueError):
                 answer = ctl.model.K * (s.psi - s.theta)  # the node's holding torque
-            last_torque = answer
+            last_torque = last_sent = answer
         torque = last_torque if held is None else held[k]
         out["answer"].append(answer)
         out["torque"].append(torque)
+        reported = torque
         if k + 1 < n_samples or step_after_last:
             try:  # as the plant node's _advance
                 s = plant.step(s, torque)
@@ -598,13 +616,21 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     y = _y_of(theta, theta_dot, 0.001)
     before = answers[answered.index(withheld[0] - 1)]
     restart_jump = np.abs(answers[answered.index(resumed)] - before).max()
+    # what any restart (the pause's, or one after an answer that came late) does to the torque: at most the
+    # undisturbed run's largest sample-to-sample step + 20 N m from the torque the plant held before it
+    largest_step = np.abs(np.diff(ref.torque, axis=0)).max()
+    restart_steps = {r: float(np.abs(answers[answered.index(r)] - held[r - 1]).max()) for r in restarted}
+    # tracking after the pause's restart, up to the next restart (a late answer's, if any)
+    until = min([r for r in restarted if r > resumed] + [n])
     end = slice(n - 20, n)
     ey_end = np.abs(y - ref.y_desired)[end].max()
-    elam_after = np.abs(lam - ref.lambda_desired[:, 0])[resumed:].max()
+    elam_after = np.abs(lam - ref.lambda_desired[:, 0])[resumed:until].max()
     print(f"\nstates {withheld[0]}..{withheld[-1]} withheld: plant misses {plant.misses}, restarts at "
           f"{sorted(restarted)}, |y - y_d| over the last 20 samples {ey_end * 1e3:.3f} mm, "
-          f"max |lambda - lambda_d| after the restart {elam_after:.3f} N, "
-          f"torque step at the restart vs the last one before the pause {restart_jump:.3g} N m")
+          f"max |lambda - lambda_d| after the restart (to sample {until}) {elam_after:.3f} N, "
+          f"torque step at the restart vs the last one before the pause {restart_jump:.3g} N m; "
+          f"restart steps {restart_steps} (largest undisturbed step {largest_step:.3g} N m)")
     assert np.all(np.isfinite(theta))
     assert ey_end < PAUSE_END_POSITION_BOUND_M and elam_after < PAUSE_FORCE_BOUND_N
     assert restart_jump < PAUSE_RESTART_STEP_NM
+    assert max(restart_steps.values()) <= largest_step + 20.0
