@@ -70,7 +70,8 @@ class CoreLoop:
     status of the controller.
     """
 
-    def __init__(self, node, executor, scenario: str = "ideal", overrides: dict | None = None):
+    def __init__(self, node, executor, scenario: str = "ideal", overrides: dict | None = None,
+                 report_held_torque: bool = False):
         params = load_params(scenario, overrides)
         self.params = params
         setup = build_plant(params["flexjoint_plant"])
@@ -78,6 +79,7 @@ class CoreLoop:
         self.normal = np.array(setup.constraint.normal, dtype=float)
         self.h = params["flexjoint_plant"]["h_s"]
         self.k = 0
+        self.report_held_torque = report_held_torque  # states report the torque held before them
         self.executor = executor
         self.torques: dict[int, TorqueCommand] = {}
         self.torque_log: list[TorqueCommand] = []  # every torque message, in arrival order
@@ -110,8 +112,12 @@ class CoreLoop:
         given by keyword replace the computed ones (crafted messages)."""
         k = self.k if k is None else k
         s = self.state
+        held = None
+        if self.report_held_torque:
+            held = self.history[-1][2] if self.history else self.robot.K * (s.psi - s.theta)
         msg = conversions.flexjoint_state_msg(
-            k, conversions.sample_time_ns(k, self.h), s.theta, s.theta_dot, s.psi, s.psi_dot, self.lam()
+            k, conversions.sample_time_ns(k, self.h), s.theta, s.theta_dot, s.psi, s.psi_dot, self.lam(),
+            torque=held,
         )
         for name, value in replace.items():
             setattr(msg, name, value)

@@ -30,7 +30,6 @@ from flexjoint_plant.plant_node import PlantNode
 SAMPLES = 12
 BAD_AT = 5  # the crafted message goes out just before the good sample 5
 WAIT_S = 20.0  # deadline of a wait on another node (a busy machine stalls)
-NEW_TRAJECTORY_RESTART_STEP_NM = 160.0  # 2x the measured 79.8 N m (test_valid_new_trajectory_mid_run_...)
 
 
 @pytest.fixture(scope="module")
@@ -43,12 +42,12 @@ def _trajectory_msg() -> HybridTrajectoryMsg:
     return conversions.trajectory_to_msg(build_trajectory(load_params("ideal")["flexjoint_trajectory"]))
 
 
-def _setup(ros, helpers, overrides=()):
+def _setup(ros, helpers, overrides=(), report_held_torque=False):
     controller = ros.add(ControllerNode(
         cli_args=helpers.params_file_args(), parameter_overrides=list(overrides), context=ros.context
     ))
     probe = ros.probe()
-    loop = helpers.CoreLoop(probe, ros.executor)
+    loop = helpers.CoreLoop(probe, ros.executor, report_held_torque=report_held_torque)
     traj_pub = probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
     traj_pub.publish(_trajectory_msg())
     assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, 5.0)
@@ -277,11 +276,11 @@ def test_diagnostics_rate_limited_under_a_flood_of_refused_states(ros, helpers):
 def test_valid_new_trajectory_mid_run_restarts_bumplessly(ros, helpers):
     """A different, valid trajectory mid-run (the force target 40 N instead of 50 N), at k = 30 in the
     fastest force rise: the controller rebuilds and restarts at the next state ('restarts: new trajectory'),
-    from the measured state; the loop then tracks the new force target. The torque step at the restart:
-    measured 79.8 N m against a largest undisturbed sample-to-sample step of 46.5 N m (the generators
-    restart with zero rates while the force rises; issue 10 item 2 asks for <= that + 20 N m, which a reset
-    with the measured rates is to give): bound 2x the measurement."""
-    controller, loop, traj_pub = _setup(ros, helpers)
+    from the measured state and the held torque it reports (the rates); the loop then tracks the new force
+    target. The torque step at the restart is at most the largest sample-to-sample step of the same run
+    undisturbed plus 20 N m (46.5 + 20; measured 22.5 N m, and 79.8 N m with a zero-rate restart, the states
+    reporting no held torque)."""
+    controller, loop, traj_pub = _setup(ros, helpers, report_held_torque=True)
     switch, samples = 30, 80
     for _ in range(switch):
         loop.step()
@@ -302,7 +301,7 @@ def test_valid_new_trajectory_mid_run_restarts_bumplessly(ros, helpers):
     lam_end = loop.history[-1][1][0]
     print(f"\nnew trajectory at step {switch}: torque step {restart_step:.3g} N m (largest undisturbed "
           f"step {largest_step:.3g} N m); lambda {lam_end:.3f} N at step {samples - 1} (target 40 N)")
-    assert restart_step < NEW_TRAJECTORY_RESTART_STEP_NM
+    assert restart_step <= largest_step + 20.0
     assert abs(lam_end - 40.0) < 0.5
 
 

@@ -34,10 +34,6 @@ WAIT_S = 60.0  # deadline of a wait on another process or node (a busy machine s
 CONTROLLER_LEAD_S = float(os.environ.get("FLEXJOINT_TEST_CONTROLLER_LEAD_S", "3.0"))
 RTOL = 1e-12
 NEW_FORCE_N = 40.0  # the restarted trajectory node's force target (the scenario's: 50 N)
-# the torque step at the restart on the new trajectory (k = 101, the force target 10 N below the force the
-# plant holds): measured 90.1 N m, against a largest sample-to-sample step of 46.5 N m in the undisturbed run;
-# bound about twice the measurement
-NEW_TRAJECTORY_RESTART_STEP_NM = 180.0
 
 
 class _Samples:
@@ -222,7 +218,9 @@ def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, 
         print(f"\ntrajectory node restarted (force {NEW_FORCE_N:g} N) while the plant waited at sample "
               f"{paused_at}: torque step at the restart {step:.3g} N m (largest undisturbed step "
               f"{undisturbed:.3g} N m), lambda at the end {lam_end:.3f} N")
-        assert step < NEW_TRAJECTORY_RESTART_STEP_NM
+        # bumpless: within the run's own largest sample-to-sample step + 20 N m (measured 6.9 N m; 90.1 N m
+        # restarting with zero rates)
+        assert step <= undisturbed + 20.0
         assert abs(lam_end - NEW_FORCE_N) < 0.5
     finally:
         outputs = _stop_all(helpers, procs)
