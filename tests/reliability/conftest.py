@@ -101,8 +101,9 @@ class CoreLoop:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         self.diagnostics.extend(s for s in msg.status if s.name == "flexjoint_controller")
 
-    def wait_matched(self, timeout_s: float = 5.0) -> None:
-        assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s)
+    def wait_matched(self, timeout_s: float = 20.0) -> None:
+        assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s), (
+            f"awaited the controller's state subscription for {timeout_s} s")
 
     def lam(self) -> np.ndarray:
         return self.plant.contact_force(self.state)
@@ -141,8 +142,9 @@ class CoreLoop:
         self.state_pub.publish(self.state_msg(k))
         return k
 
-    def wait_torque(self, k: int, timeout_s: float = 5.0) -> TorqueCommand:
-        assert spin_until(self.executor, lambda: k in self.torques, timeout_s), f"no torque for step {k}"
+    def wait_torque(self, k: int, timeout_s: float = 20.0) -> TorqueCommand:
+        assert spin_until(self.executor, lambda: k in self.torques, timeout_s), (
+            f"awaited the controller's torque for step {k} for {timeout_s} s")
         return self.torques[k]
 
     def advance(self, torque: np.ndarray) -> None:

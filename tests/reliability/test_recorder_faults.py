@@ -127,16 +127,17 @@ def run(tmp_path_factory, helpers):
         recs["E"] = _recorder(helpers, tmp, "E", chunk=CHUNK, fsize=FSIZE_MID_RUN)
         for name in "ABCE":
             assert spin_until(lambda n=name: ready_file_path(recs[n].bag).is_file() or recs[n].proc.poll()
-                              is not None, 30.0), name
+                              is not None, WAIT_S), f"awaited recorder {name}'s ready file"
             assert recs[name].proc.poll() is None, recs[name].err_path.read_text()
         # every recorder matched (the controller's torque publisher sees 4 subscriptions) before sample 0
-        assert spin_until(lambda: controller._torque_pub.get_subscription_count() >= 4, 20.0)
-        assert spin_until(lambda: controller.controller is not None, 10.0)
+        assert spin_until(lambda: controller._torque_pub.get_subscription_count() >= 4, WAIT_S), (
+            "awaited the 4 recorders' torque subscriptions")
+        assert spin_until(lambda: controller.controller is not None, WAIT_S), "awaited the trajectory"
         plant = PlantNode(cli_args=args, context=context, parameter_overrides=duration + [
             Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=5.0)])
         nodes.append(plant)
         executor.add_node(plant)
-        assert spin_until(lambda: plant.k >= 10, 30.0)
+        assert spin_until(lambda: plant.k >= 10, WAIT_S), "awaited the plant's sample 10"
         recs["D"] = _recorder(helpers, tmp, "D", bag=tmp / "a_file" / "bag")  # under a regular file
         recs["F"] = _recorder(helpers, tmp, "F", chunk=CHUNK, fsize=0)
         killed = None

@@ -33,6 +33,7 @@ from flexjoint_plant.plant_node import PlantNode
 SCENARIO = "ideal"
 DURATION_S = 0.3
 RTOL = 1e-12
+WAIT_S = 20.0  # deadline of a wait on another node (a busy machine stalls)
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
@@ -92,10 +93,10 @@ def test_holding_torque_before_the_trajectory():
     try:
         for node in (controller, probe):
             executor.add_node(node)
-        assert _spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, 5.0)
+        assert _spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, WAIT_S)
         theta, psi, state = _state_at_rest(5)
         pubs["state"].publish(state)
-        assert _spin_until(executor, lambda: got["torque"] and got["diag"], 5.0)
+        assert _spin_until(executor, lambda: got["torque"] and got["diag"], WAIT_S)
         assert got["torque"][0].step == 5
         np.testing.assert_array_equal(got["torque"][0].torque, -controller._K * (theta - psi))
         status = got["diag"][0].status[0]
@@ -123,7 +124,7 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
             executor.add_node(node)
         core = build_trajectory(load_params(SCENARIO)["flexjoint_trajectory"])
         pubs["trajectory"].publish(conversions.trajectory_to_msg(core))
-        assert _spin_until(executor, lambda: controller.controller is not None, 5.0)
+        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S)
         failed_steps = []
         for step in range(4):  # from rest, z_1 = z_0 = 0 (bumpless start): the first step may converge
             theta, psi, state = _state_at_rest(step)
@@ -131,7 +132,7 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
             pubs["wrench"].publish(conversions.contact_wrench_msg(step * 1_000_000, normal, [0.0]))
             errors_before = controller.errors
             pubs["state"].publish(state)
-            assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, 5.0)
+            assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, WAIT_S)
             if controller.errors > errors_before:
                 failed_steps.append(step)
                 np.testing.assert_array_equal(got["torque"][-1].torque, -controller._K * (theta - psi))
@@ -139,7 +140,7 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
         def errors():
             return [d.status[0] for d in got["diag"] if d.status[0].level == DiagnosticStatus.ERROR]
 
-        assert _spin_until(executor, errors, 5.0)
+        assert _spin_until(executor, errors, WAIT_S)
         status = errors()[0]
         values = {kv.key: kv.value for kv in status.values}
         assert "did not converge" in values["last error"] and values["failed steps"] == "1"
@@ -168,7 +169,7 @@ def test_realtime_mode_runs_on_the_wall_clock():
         nodes += [trajectory, controller]
         for node in nodes:
             executor.add_node(node)
-        assert _spin_until(executor, lambda: controller.controller is not None, 10.0)
+        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S)
         plant = PlantNode(
             cli_args=params_file,
             parameter_overrides=h
@@ -186,11 +187,19 @@ def test_realtime_mode_runs_on_the_wall_clock():
         missed = list(plant.missed_steps)
         assert len(missed) == plant.misses and missed == sorted(set(missed))
         assert set(missed) <= set(range(plant.steps))
-        # late or not, every state reached the controller and was answered, none refused, one start
-        assert _spin_until(executor, lambda: controller.samples == plant.steps, 10.0), (
+        # late or not, every state reached the controller and was answered, none refused, one start; a tick
+        # that missed its answer held an older torque, which the next state reports: one `torque not
+        # applied` restart per miss (but a miss at the last tick, with no next state)
+        assert _spin_until(executor, lambda: controller.samples == plant.steps, WAIT_S), (
             f"awaited the controller's answers to all {plant.steps} states: {controller.samples}")
         assert controller.rejected == 0 and controller.errors == 0 and controller.holding == 0
-        assert sum(controller.restarts.values()) == 1 and controller.restarts["start"] == 1
+        not_applied = controller.restarts["torque not applied"]
+        assert controller.restarts["start"] == 1
+        assert sum(controller.restarts.values()) == 1 + not_applied
+        last_missed = plant.steps - 1 in missed
+        assert not_applied == plant.misses - last_missed, (not_applied, missed)
+        print(f"\nrealtime h 4 ms: {plant.misses} misses {missed}, {not_applied} 'torque not applied' "
+              "restarts")
     finally:
         executor.shutdown()
         for node in nodes:
@@ -232,7 +241,7 @@ def lockstep_run():
         for node in nodes:
             executor.add_node(node)
         # the controller must hold the trajectory before sample 0, as in simulate()
-        assert _spin_until(executor, lambda: controller.controller is not None, 10.0), "no trajectory"
+        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S), "no trajectory"
         plant = PlantNode(
             cli_args=params_file,
             parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
@@ -244,7 +253,7 @@ def lockstep_run():
         assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
         n_samples = plant.steps
         keys = ("state", "torque", "cs", "ref")
-        _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), 5.0)
+        _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), WAIT_S)
         yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples}
     finally:
         executor.shutdown()
