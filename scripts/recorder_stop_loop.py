@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.update(env)
     rclpy.init(domain_id=lease.id)
     node = rclpy.create_node("stop_loop_publisher")
-    from flexjoint_controller.publishing import BackPressurePublisher  # RELIABLE, KEEP_ALL, back-pressure
+    from flexjoint_ros.publishing import BackPressurePublisher  # RELIABLE, KEEP_ALL, back-pressure
 
     pubs = [BackPressurePublisher(node, Clock, t) for t in TOPICS]
     counter = [0]

@@ -16,7 +16,6 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 
-from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_trajectory
@@ -26,6 +25,7 @@ from flexjoint_core.trajectory import trajectory_to_dict
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 SAMPLES = 12
 BAD_AT = 5  # the crafted message goes out just before the good sample 5
@@ -101,7 +101,7 @@ def test_bad_state_message_rejected_and_counted(ros, helpers, reference, kind):
         loop.step()
     bad, key = _craft(loop, kind)
     loop.publish_state(bad)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 1, 5.0)
+    assert helpers.spin_until(ros.executor, lambda: controller.supervisor.rejected == 1, 5.0)
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.WARN in loop.levels(), 5.0)
     warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN][0]
     values = helpers.diag_values(warn)
@@ -113,7 +113,7 @@ def test_bad_state_message_rejected_and_counted(ros, helpers, reference, kind):
     assert len(loop.torque_log) == SAMPLES  # nothing answered the refused message
     _assert_equals_reference(loop, reference, range(SAMPLES))  # and it changed nothing
     assert _last_values(loop, helpers)["rejected messages"] == "1"
-    assert controller.samples == SAMPLES and controller.errors == 0
+    assert controller.supervisor.samples == SAMPLES and controller.supervisor.errors == 0
 
 
 def test_duplicate_state_rejected(ros, helpers, reference):
@@ -126,12 +126,13 @@ def test_duplicate_state_rejected(ros, helpers, reference):
                                           again.psi_dot, loop.history[-1][1])
     loop.publish_wrench(loop.wrench_msg(BAD_AT - 1, loop.history[-1][1]))
     loop.publish_state(msg)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejections["state duplicate"] == 1, 5.0)
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.rejections["state duplicate"] == 1, 5.0)
     for _ in range(BAD_AT, SAMPLES):
         loop.step()
     assert [m.step for m in loop.torque_log] == list(range(SAMPLES))
     _assert_equals_reference(loop, reference, range(SAMPLES))
-    assert controller.restarts["step went back"] == 0
+    assert controller.supervisor.restarts["step went back"] == 0
 
 
 @pytest.mark.parametrize("bad_at", [5, 30])
@@ -145,7 +146,7 @@ def test_bad_wrench_rejected_steps_with_extrapolated_force(ros, helpers, referen
     loop.publish_wrench(loop.wrench_msg(lam=np.array([math.nan])))
     loop.publish_state(loop.state_msg())
     torque = np.array(loop.wait_torque(bad_at).torque)
-    assert controller.rejections["wrench non-finite"] == 1 and controller.errors == 0
+    assert controller.supervisor.rejections["wrench non-finite"] == 1 and controller.supervisor.errors == 0
     loop.history.append((loop.state, loop.lam(), torque))
     loop.advance(torque)
     for _ in range(bad_at + 1, samples):
@@ -167,12 +168,12 @@ def test_bad_wrench_before_any_valid_one_gives_holding_torque_error(ros, helpers
     loop.publish_state(loop.state_msg())
     torque = np.array(loop.wait_torque(0).torque)
     np.testing.assert_array_equal(torque, loop.robot.K * (loop.state.psi - loop.state.theta))
-    assert controller.errors == 1 and controller.restarts["start"] == 0
+    assert controller.supervisor.errors == 1 and controller.supervisor.restarts["start"] == 0
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.ERROR in loop.levels(), 5.0)
     loop.history.append((loop.state, loop.lam(), torque))
     loop.advance(torque)
     loop.step()  # a valid wrench: the controller starts (bumplessly, at k = 1: WARN for that sample)
-    assert controller.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
+    assert controller.supervisor.restarts["start"] == 1 and np.all(np.isfinite(loop.torques[1].torque))
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.WARN, 5.0)
     loop.step()
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, 5.0)
@@ -189,7 +190,7 @@ def test_step_going_back_restart_counted_and_bumpless(ros, helpers, reference):
     loop2.wait_matched()
     for _ in range(SAMPLES):
         loop2.step()
-    assert controller.restarts["step went back"] == 1 and controller.rejected == 0
+    assert controller.supervisor.restarts["step went back"] == 1 and controller.supervisor.rejected == 0
     for k in range(SAMPLES):
         np.testing.assert_array_equal(np.array(loop2.torques[k].torque), first_run[k])
     _assert_equals_reference(loop2, reference, range(SAMPLES))
@@ -209,7 +210,7 @@ def test_drop_of_one_state_restarts_bumplessly_and_counts_the_gap(ros, helpers):
     loop.step(publish=False)  # lost: the plant holds the last torque over it
     for _ in range(BAD_AT + 1, SAMPLES):
         loop.step()
-    assert controller.restarts["sample gap"] == 1 and controller.lost_samples == 1
+    assert controller.supervisor.restarts["sample gap"] == 1 and controller.supervisor.lost_samples == 1
     assert sorted(loop.torques) == [k for k in range(SAMPLES) if k != BAD_AT]
     _assert_all_torques_finite(loop)
 
@@ -227,8 +228,9 @@ def test_non_finite_torque_from_the_step_publishes_holding_torque_error(ros, hel
     loop.publish_state(crafted)
     torque = np.array(loop.wait_torque(BAD_AT).torque)
     np.testing.assert_array_equal(torque, loop.robot.K * (s.psi - s.theta))
-    assert controller.errors == 1 and controller.holding == 1 and controller.rejected == 0
-    assert "non-finite torque" in controller.last_error
+    sup = controller.supervisor
+    assert sup.errors == 1 and sup.holding == 1 and sup.rejected == 0
+    assert "non-finite torque" in controller.supervisor.last_error
 
     def error_reported() -> bool:
         return any(d.level == DiagnosticStatus.ERROR and "non-finite torque" in d.message
@@ -240,7 +242,7 @@ def test_non_finite_torque_from_the_step_publishes_holding_torque_error(ros, hel
     for _ in range(BAD_AT + 1, SAMPLES):
         loop.step()
     _assert_all_torques_finite(loop)
-    assert sorted(loop.torques) == list(range(SAMPLES)) and controller.errors == 1
+    assert sorted(loop.torques) == list(range(SAMPLES)) and controller.supervisor.errors == 1
     assert helpers.spin_until(ros.executor, lambda: loop.levels()[-1] == DiagnosticStatus.OK, WAIT_S)
 
 
@@ -248,7 +250,7 @@ def test_diagnostics_rate_limited_under_a_flood_of_refused_states(ros, helpers):
     """400 refused states as fast as they go: each is counted, but /diagnostics carries at most one status per
     REJECT_DIAGNOSTICS_PERIOD_S (0.1 s) of the flood, plus the first (asserted against the flood's duration as
     seen from here, an upper bound of the controller's, so a stall only loosens it)."""
-    from flexjoint_controller.controller_node import REJECT_DIAGNOSTICS_PERIOD_S
+    from flexjoint_core.supervision import REJECT_DIAGNOSTICS_PERIOD_S
 
     controller, loop, _ = _setup(ros, helpers)
     for _ in range(BAD_AT):
@@ -259,8 +261,8 @@ def test_diagnostics_rate_limited_under_a_flood_of_refused_states(ros, helpers):
     for sent in range(batch, flood + 1, batch):
         for _ in range(batch):
             loop.publish_state(loop.state_msg(theta=[math.nan, 0.0, 0.0]))
-        assert helpers.spin_until(ros.executor, lambda n=sent: controller.rejected == n, WAIT_S), (
-            f"awaited {sent} refused states, counted {controller.rejected}")
+        assert helpers.spin_until(ros.executor, lambda n=sent: controller.supervisor.rejected == n, WAIT_S), (
+            f"awaited {sent} refused states, counted {controller.supervisor.rejected}")
     elapsed_s = time.monotonic() - t0
     helpers.spin_for(ros.executor, 0.2)  # statuses still on their way
     flood_statuses = [d for d in loop.diagnostics[before:] if d.message.startswith("rejected a message")]
@@ -292,7 +294,8 @@ def test_valid_new_trajectory_mid_run_restarts_bumplessly(ros, helpers):
         "awaited the controller's rebuild on the new trajectory")
     for _ in range(switch, samples):
         loop.step()
-    assert controller.restarts["new trajectory"] == 1 and controller.rejected == 0 and controller.errors == 0
+    sup = controller.supervisor
+    assert sup.restarts["new trajectory"] == 1 and sup.rejected == 0 and sup.errors == 0
     assert trajectory_to_dict(controller.controller.trajectory) == trajectory_to_dict(new)
     undisturbed = simulate("ideal", {"flexjoint_plant": {"duration_s": (samples - 1) * 0.001}})
     largest_step = np.abs(np.diff(undisturbed.torque, axis=0)).max()
@@ -330,7 +333,8 @@ def test_bad_trajectory_rejected_previous_kept(ros, helpers, reference, kind):
     bad = _trajectory_msg()
     _segment_fault(bad, kind)
     traj_pub.publish(bad)
-    assert helpers.spin_until(ros.executor, lambda: controller.rejections["trajectory invalid"] == 1, 5.0)
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.rejections["trajectory invalid"] == 1, 5.0)
     assert controller.controller is before
     for _ in range(BAD_AT, SAMPLES):
         loop.step()
@@ -338,7 +342,7 @@ def test_bad_trajectory_rejected_previous_kept(ros, helpers, reference, kind):
     warn = [s for s in loop.diagnostics if s.level == DiagnosticStatus.WARN]
     assert warn and "trajectory refused (keeping the previous one)" in helpers.diag_values(warn[0])[
         "last error"]
-    assert controller.restarts["new trajectory"] == 0
+    assert controller.supervisor.restarts["new trajectory"] == 0
 
 
 def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, reference):
@@ -360,7 +364,7 @@ def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, refer
     _segment_fault(bad, "overlapping")
     traj_pub.publish(bad)
     loop.step()
-    assert helpers.spin_until(ros.executor, lambda: controller.rejected == 61, 5.0)
+    assert helpers.spin_until(ros.executor, lambda: controller.supervisor.rejected == 61, 5.0)
     _assert_all_torques_finite(loop)
     assert sorted(loop.torques) == list(range(31)) and len(loop.torque_log) == 31
     _assert_equals_reference(loop, reference, range(31))

@@ -27,16 +27,17 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from flexjoint_controller import conversions, topics
-from flexjoint_controller.controller_node import NOT_APPLIED_TOLERANCE, ControllerNode
+from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
 from flexjoint_core.bumpless import restart_point
 from flexjoint_core.exceptions import ConfigError, ConvergenceError
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
+from flexjoint_core.supervision import NOT_APPLIED_TOLERANCE
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 DURATION_S = 0.3
 WAIT_S = 20.0  # deadline of every wait on a condition another node brings about (a busy machine stalls)
@@ -246,8 +247,9 @@ def test_drop_1pct_states_lockstep_tracking_within_bounds(ros, helpers):
     missed = list(plant.missed_steps)
     assert set(drops) <= set(missed) and plant.ignored == 0, (missed, plant.ignored)
     extra = plant.misses - len(drops)  # answers that came after timeout_s (a stall of this process)
-    assert controller.restarts["sample gap"] == len(drops) and controller.lost_samples == len(drops)
-    assert controller.errors == 0 and controller.holding == 0
+    sup = controller.supervisor
+    assert sup.restarts["sample gap"] == len(drops) and sup.lost_samples == len(drops)
+    assert controller.supervisor.errors == 0 and controller.supervisor.holding == 0
 
     theta, theta_dot, lam = collector.arrays(n)
     run = emulate(set(drops), held=[held[k] for k in range(n)])
@@ -332,7 +334,8 @@ def test_drop_1pct_states_realtime_run_is_what_its_held_torques_give(ros, helper
     assert sorted(held) == list(range(n))
     late = plant.misses - len(drops)
     assert late >= 0 and set(drops) <= set(plant.missed_steps)
-    assert controller.restarts["sample gap"] == len(drops) and controller.lost_samples == len(drops)
+    sup = controller.supervisor
+    assert sup.restarts["sample gap"] == len(drops) and sup.lost_samples == len(drops)
     ov = {"flexjoint_plant": {"h_s": RT_H}, "flexjoint_trajectory": {"h_s": RT_H},
           "flexjoint_controller": {"h_s": RT_H, **RT_GAINS}}
     theta, theta_dot, lam = collector.arrays(n)
@@ -390,27 +393,31 @@ def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
     for _ in range(120):
         loop.step()
     last = loop.history[-1][0]
-    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_tripped and loop.holding, WAIT_S), (
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.watchdog_tripped and loop.holding, WAIT_S), (
         "awaited the controller's watchdog trip and its holding command after the states stopped")
     hold = loop.holding[-1]
-    assert hold.step == 119 and hold.header.frame_id == conversions.HOLDING_FRAME_ID
-    np.testing.assert_array_equal(np.array(hold.torque), controller._K * (last.psi - last.theta))
+    assert hold.step == 119 and hold.mode == TorqueCommand.MODE_HOLD
+    sup = controller.supervisor
+    stiffness = np.array(sup.config.stiffness_n_m_per_rad)
+    np.testing.assert_array_equal(np.array(hold.torque), stiffness * (last.psi - last.theta))
     def watchdog_error() -> bool:
         return any(s.level == DiagnosticStatus.ERROR and "watchdog: no state" in s.message
                    for s in loop.diagnostics)
 
     assert helpers.spin_until(ros.executor, watchdog_error, WAIT_S), "awaited ERROR 'watchdog: no state'"
     errors = [s for s in loop.diagnostics if s.level == DiagnosticStatus.ERROR]
-    assert int(helpers.diag_values(errors[-1])["watchdog trips"]) == controller.watchdog_trips >= 1
+    assert int(helpers.diag_values(errors[-1])["watchdog trips"]) == controller.supervisor.watchdog_trips >= 1
     # meanwhile a lockstep plant held the holding command (one timeout); then states come back
     held_before = np.array(loop.torques[119].torque)
     loop.advance(np.array(hold.torque))
     torque = loop.step()
     for _ in range(10):
         loop.step()
-    trips = controller.watchdog_trips
-    assert not controller.watchdog_tripped and controller.restarts["after watchdog"] == trips
-    assert len(loop.holding) == controller.holding_commands == trips
+    trips = controller.supervisor.watchdog_trips
+    sup = controller.supervisor
+    assert not sup.watchdog_tripped and sup.restarts["after watchdog"] == trips
+    assert len(loop.holding) == controller.supervisor.holding_commands == trips
     assert all(np.all(np.isfinite(m.torque)) for m in loop.torque_log)
     first_error = loop.levels().index(DiagnosticStatus.ERROR)
     assert helpers.spin_until(ros.executor, lambda: DiagnosticStatus.OK in loop.levels()[first_error:],
@@ -428,15 +435,16 @@ def test_watchdog_controller_warns_without_state_publisher(ros, helpers):
     for _ in range(5):
         loop.step()
     holding_before = len(loop.holding)
-    trips_before = controller.watchdog_trips
+    trips_before = controller.supervisor.watchdog_trips
     probe.destroy_publisher(loop.state_pub)  # the plant is gone (e.g. the run ended)
-    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_trips > trips_before, WAIT_S), (
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.watchdog_trips > trips_before, WAIT_S), (
         "awaited a watchdog trip after the state publisher was destroyed")
     assert helpers.spin_until(ros.executor, lambda: any("no state publisher" in s.message
                                                         for s in loop.diagnostics), WAIT_S)
     warn = [s for s in loop.diagnostics if "no state publisher" in s.message]
     assert warn[-1].level == DiagnosticStatus.WARN and "watchdog" in warn[-1].message
-    assert len(loop.holding) == holding_before and controller.holding_commands == holding_before
+    assert len(loop.holding) == holding_before and controller.supervisor.holding_commands == holding_before
 
 
 def _plant_with_answerer(ros, helpers, params, duration_s):
@@ -574,7 +582,8 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     held = _record_held_torques(plant)
     assert helpers.spin_until(ros.executor, lambda: plant.k >= 120, WAIT_S), "awaited the plant's sample 120"
     relay.paused = True
-    assert helpers.spin_until(ros.executor, lambda: controller.watchdog_tripped and plant.watchdog_tripped
+    sup = controller.supervisor
+    assert helpers.spin_until(ros.executor, lambda: sup.watchdog_tripped and plant.watchdog_tripped
                               and plant.holding_commands >= 1 and len(relay.withheld) >= PAUSE_SAMPLES,
                               WAIT_S), (
         f"awaited both watchdogs' trips, the plant taking the controller's holding command and "
@@ -586,9 +595,11 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     withheld = relay.withheld
     assert withheld == list(range(withheld[0], withheld[-1] + 1))  # consecutive: the pause
     # one trip each (more only if this machine stalls the process beyond a watchdog timeout)
-    assert controller.watchdog_trips >= 1 and controller.holding_commands == controller.watchdog_trips
-    assert controller.restarts["after watchdog"] == controller.watchdog_trips and controller.errors == 0
-    assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.holding_commands
+    sup = controller.supervisor
+    assert sup.watchdog_trips >= 1 and sup.holding_commands == sup.watchdog_trips
+    sup = controller.supervisor
+    assert sup.restarts["after watchdog"] == sup.watchdog_trips and sup.errors == 0
+    assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.supervisor.holding_commands
     assert set(withheld) <= set(plant.missed_steps)
     n = plant.steps
     answered = [k for k in range(n) if k not in withheld]
@@ -604,7 +615,8 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     restarted = {int(m.group(1)) for s in collector.diag["flexjoint_controller"]
                  if (m := re.match(r"restarted bumplessly at step (\d+)", s.message))}
     resumed = withheld[-1] + 1
-    assert resumed in restarted and len(restarted) == sum(controller.restarts.values()) - 1, restarted
+    sup = controller.supervisor
+    assert resumed in restarted and len(restarted) == sum(sup.restarts.values()) - 1, restarted
     theta, theta_dot, lam = collector.arrays(n)
     run = emulate(set(withheld), held=[held[k] for k in range(n)], restarts=restarted)
     np.testing.assert_allclose(theta, run["theta"], rtol=1e-12, atol=1e-12)

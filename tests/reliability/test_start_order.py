@@ -20,12 +20,13 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 
-from flexjoint_controller import conversions, topics
-from flexjoint_controller.controller_node import RESTART_TRAJECTORY, ControllerNode
+from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.simulation import load_params, simulate
+from flexjoint_core.supervision import RESTART_TRAJECTORY
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 DURATION_S = 0.3
 WAIT_S = 60.0  # deadline of a wait on another process or node (a busy machine stalls)
@@ -159,8 +160,10 @@ def test_start_order_plant_restarted_mid_run_new_run_equals_simulate(ros, helper
         n = second.steps
         assert helpers.spin_until(ros.executor, lambda: samples.complete(n), WAIT_S), (
             f"awaited {n} states and answers of the new run")
-        assert controller.restarts["step went back"] == 1 and controller.restarts["start"] == 1
-        assert sum(controller.restarts.values()) == 2 and controller.errors == 0 and controller.rejected == 0
+        sup = controller.supervisor
+        assert sup.restarts["step went back"] == 1 and sup.restarts["start"] == 1
+        sup = controller.supervisor
+        assert sum(sup.restarts.values()) == 2 and sup.errors == 0 and sup.rejected == 0
         _assert_equals_simulate(samples, n)
         print(f"\nplant stopped at sample {stopped_at} and restarted: the new run's {n} samples equal "
               "simulate()")
@@ -191,7 +194,7 @@ def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, 
                             f"flexjoint_trajectory:trajectory.force_n:={NEW_FORCE_N}"))
         assert helpers.spin_until(ros.executor, lambda: controller.controller is not old, WAIT_S), (
             "awaited the controller's rebuild on the restarted trajectory node's trajectory")
-        assert controller._reset_reason == RESTART_TRAJECTORY
+        assert controller.supervisor._reset_reason == RESTART_TRAJECTORY
         ros.executor.add_node(plant)
         ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
         assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
@@ -205,8 +208,9 @@ def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, 
         for t in np.linspace(0.0, 0.7, 71):  # the same profiles (the channel names are the node's)
             np.testing.assert_array_equal(got.force_derivatives(t), new.force_derivatives(t))
             np.testing.assert_array_equal(got.motion_derivatives(t), new.motion_derivatives(t))
-        assert controller.restarts["new trajectory"] == 1 and controller.restarts["start"] == 1
-        assert sum(controller.restarts.values()) == 2 and controller.errors == 0
+        sup = controller.supervisor
+        assert sup.restarts["new trajectory"] == 1 and sup.restarts["start"] == 1
+        assert sum(controller.supervisor.restarts.values()) == 2 and controller.supervisor.errors == 0
         restart = paused_at + 1  # the first state after the new trajectory
         _, torque = samples.arrays(n)
         ref = simulate("ideal", {"flexjoint_plant": {"duration_s": DURATION_S}})

@@ -21,7 +21,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
-from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_trajectory
@@ -29,6 +28,7 @@ from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 
 SCENARIO = "ideal"
 DURATION_S = 0.3
@@ -98,7 +98,8 @@ def test_holding_torque_before_the_trajectory():
         pubs["state"].publish(state)
         assert _spin_until(executor, lambda: got["torque"] and got["diag"], WAIT_S)
         assert got["torque"][0].step == 5
-        np.testing.assert_array_equal(got["torque"][0].torque, -controller._K * (theta - psi))
+        stiffness = controller.supervisor.config.stiffness_n_m_per_rad
+        np.testing.assert_array_equal(got["torque"][0].torque, -stiffness * (theta - psi))
         status = got["diag"][0].status[0]
         assert status.level == DiagnosticStatus.WARN
         values = {kv.key: kv.value for kv in status.values}
@@ -130,13 +131,14 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
             theta, psi, state = _state_at_rest(step)
             normal = np.array([1.0, 0.0, 0.0])
             pubs["wrench"].publish(conversions.contact_wrench_msg(step * 1_000_000, normal, [0.0]))
-            errors_before = controller.errors
+            errors_before = controller.supervisor.errors
             pubs["state"].publish(state)
             assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, WAIT_S)
-            if controller.errors > errors_before:
+            if controller.supervisor.errors > errors_before:
                 failed_steps.append(step)
-                np.testing.assert_array_equal(got["torque"][-1].torque, -controller._K * (theta - psi))
-        assert failed_steps and controller.holding == len(failed_steps)
+                stiffness = controller.supervisor.config.stiffness_n_m_per_rad
+                np.testing.assert_array_equal(got["torque"][-1].torque, -stiffness * (theta - psi))
+        assert failed_steps and controller.supervisor.holding == len(failed_steps)
         def errors():
             return [d.status[0] for d in got["diag"] if d.status[0].level == DiagnosticStatus.ERROR]
 
@@ -190,12 +192,13 @@ def test_realtime_mode_runs_on_the_wall_clock():
         # late or not, every state reached the controller and was answered, none refused, one start; a tick
         # that missed its answer held an older torque, which the next state reports: one `torque not
         # applied` restart per miss (but a miss at the last tick, with no next state)
-        assert _spin_until(executor, lambda: controller.samples == plant.steps, WAIT_S), (
-            f"awaited the controller's answers to all {plant.steps} states: {controller.samples}")
-        assert controller.rejected == 0 and controller.errors == 0 and controller.holding == 0
-        not_applied = controller.restarts["torque not applied"]
-        assert controller.restarts["start"] == 1
-        assert sum(controller.restarts.values()) == 1 + not_applied
+        assert _spin_until(executor, lambda: controller.supervisor.samples == plant.steps, WAIT_S), (
+            f"awaited the controller's answers to all {plant.steps} states: {controller.supervisor.samples}")
+        sup = controller.supervisor
+        assert sup.rejected == 0 and sup.errors == 0 and sup.holding == 0
+        not_applied = controller.supervisor.restarts["torque not applied"]
+        assert controller.supervisor.restarts["start"] == 1
+        assert sum(controller.supervisor.restarts.values()) == 1 + not_applied
         last_missed = plant.steps - 1 in missed
         assert not_applied == plant.misses - last_missed, (not_applied, missed)
         print(f"\nrealtime h 4 ms: {plant.misses} misses {missed}, {not_applied} 'torque not applied' "
@@ -270,7 +273,8 @@ def test_lockstep_run_is_complete(lockstep_run):
     for key in ("state", "torque", "cs", "ref"):
         assert sorted(got[key]) == list(range(steps)), key
     controller = lockstep_run["controller"]
-    assert controller.holding == 0 and controller.errors == 0 and controller.rejected == 0
+    sup = controller.supervisor
+    assert sup.holding == 0 and sup.errors == 0 and sup.rejected == 0
     print(f"\nlockstep in one process: {steps} samples in {plant.wall_time_s:.3f} s = "
           f"{steps / plant.wall_time_s:.0f} steps/s")
 
