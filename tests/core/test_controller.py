@@ -285,7 +285,9 @@ def test_affine_fast_path_equals_generic_evaluate_path(offset_rate_m_s):
     torques to 1e-12 relative, on the paper's plane and on a plane moving at 5 cm/s along its normal."""
     over = {"flexjoint_plant": {"constraint.offset_rate_m_s": offset_rate_m_s},
             "flexjoint_controller": {"constraint.offset_rate_m_s": offset_rate_m_s}}
-    (fast, generic), _, (c_fast, c_generic) = _drive("ideal", 300, {}, {}, overrides=over, wrap=_generic_twin)
+    python = {"implementation": "python"}  # the Python reference has both paths (the compiled kernel its own)
+    (fast, generic), _, (c_fast, c_generic) = _drive("ideal", 300, python, python, overrides=over,
+                                                     wrap=_generic_twin)
     assert c_fast._W is not None and c_generic._W is None  # the two paths really differ
     t_fast = np.array([r.torque for r in fast])
     t_generic = np.array([r.torque for r in generic])

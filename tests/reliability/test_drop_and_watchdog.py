@@ -597,7 +597,6 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     # one trip each (more only if this machine stalls the process beyond a watchdog timeout)
     sup = controller.supervisor
     assert sup.watchdog_trips >= 1 and sup.holding_commands == sup.watchdog_trips
-    sup = controller.supervisor
     assert sup.restarts["after watchdog"] == sup.watchdog_trips and sup.errors == 0
     assert plant.watchdog_trips >= 1 and plant.holding_commands == controller.supervisor.holding_commands
     assert set(withheld) <= set(plant.missed_steps)

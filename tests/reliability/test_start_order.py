@@ -162,7 +162,6 @@ def test_start_order_plant_restarted_mid_run_new_run_equals_simulate(ros, helper
             f"awaited {n} states and answers of the new run")
         sup = controller.supervisor
         assert sup.restarts["step went back"] == 1 and sup.restarts["start"] == 1
-        sup = controller.supervisor
         assert sum(sup.restarts.values()) == 2 and sup.errors == 0 and sup.rejected == 0
         _assert_equals_simulate(samples, n)
         print(f"\nplant stopped at sample {stopped_at} and restarted: the new run's {n} samples equal "

@@ -286,9 +286,23 @@ def test_recorder_sigkill_keeps_every_complete_chunk(publisher_node, tmp_path):
     chunk_size = 4096
     bag = tmp_path / "bag_sigkill"
     proc = _start_recorder(bag, [f"{topic}:{STATE_TYPE}"], chunk_size=chunk_size)
+    record_size = len(serialize_message(_state(0))) + MESSAGE_RECORD_OVERHEAD
+    max_lost = chunk_size // record_size
+    n = 2000
+
+    def in_complete_chunks() -> int:
+        return len(read_bag_unfinished(bag).get(topic, []))
+
     try:
-        n = 2000
         _publish_states(node, executor, topic, n)
+        # acknowledged = queued in the recorder's subscription; wait (no fixed sleep) until it has taken and
+        # written them, all but the unfinished chunk, then kill it
+        deadline = time.monotonic() + 60.0
+        while in_complete_chunks() < n - max_lost and time.monotonic() < deadline:
+            time.sleep(0.05)
+        before_kill = in_complete_chunks()
+        assert before_kill >= n - max_lost, (
+            f"awaited {n - max_lost} messages in complete chunks: {before_kill}")
         proc.kill()
         proc.communicate(timeout=10)
     finally:
@@ -299,10 +313,10 @@ def test_recorder_sigkill_keeps_every_complete_chunk(publisher_node, tmp_path):
     read = read_bag_unfinished(bag)
     steps = [m.step for _, m in read.get(topic, [])]
     assert steps == list(range(len(steps)))  # an intact prefix
-    record_size = len(serialize_message(_state(0))) + MESSAGE_RECORD_OVERHEAD
-    max_lost = chunk_size // record_size
-    print(f"sigkill: {len(steps)} of {n} recovered, bound on the loss {max_lost}")
-    assert n - max_lost <= len(steps) <= n
+    print(f"sigkill: {len(steps)} of {n} recovered ({before_kill} in complete chunks before the kill), "
+          f"bound on the loss {max_lost}")
+    assert before_kill <= len(steps) <= n  # the kill lost nothing already in a complete chunk
+    assert n - max_lost <= len(steps)
 
 
 @pytest.mark.multiprocess
