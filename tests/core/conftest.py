@@ -3,33 +3,27 @@
 import numpy as np
 import pytest
 
+from flexjoint_core.closed_loop import run_closed_loop as core_closed_loop
 from flexjoint_core.sampled_plant import SampledPlant
 
 
 def _run_closed_loop(plant: SampledPlant, controller, steps: int) -> dict[str, np.ndarray]:
-    """Sample k: state and lambda_k to the controller, T_{k+1} held over [t_k, t_k+1] (simulate()'s order).
+    """The core's closed loop (flexjoint_core.closed_loop, simulate()'s order), refused unless it completes.
 
-    A test stand-in until the core has its own loop over a SampledPlant. Returns per-sample theta, psi,
-    torque, lam (measured), y (as the controller computed it) and gap (|g| of the plant).
+    Returns per-sample theta, psi, torque, lam (measured), y (as the controller computed it) and gap (|g| of
+    the plant).
     """
-    out = {
-        k: np.zeros((steps, plant.n if k in ("theta", "psi", "torque") else plant.m))
-        for k in ("theta", "psi", "torque", "lam")
+    run = core_closed_loop(plant, controller, steps)
+    assert run.status == "ok", f"{run.status} at step {run.failure_step}: {run.message}"
+    assert run.constraint_violation_m is not None
+    return {
+        "theta": run.theta,
+        "psi": run.psi,
+        "torque": run.torque,
+        "lam": run.contact_force,
+        "y": run.y,
+        "gap": run.constraint_violation_m,
     }
-    out["y"] = np.zeros((steps, plant.n - plant.m))
-    out["gap"] = np.zeros(steps)
-    s = plant.state
-    controller.reset(s.t_s, s.theta, s.theta_dot, plant.contact_force())
-    for k in range(steps):
-        s = plant.state
-        lam = plant.contact_force()
-        res = controller.step(k, s.t_s, s.theta, s.theta_dot, s.psi, s.psi_dot, lam)
-        out["theta"][k], out["psi"][k], out["torque"][k], out["lam"][k] = s.theta, s.psi, res.torque, lam
-        out["y"][k] = res.y
-        out["gap"][k] = plant.constraint_violation()
-        if k + 1 < steps:
-            plant.hold(res.torque)
-    return out
 
 
 @pytest.fixture(scope="session")

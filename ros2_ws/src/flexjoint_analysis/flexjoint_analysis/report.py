@@ -1,0 +1,272 @@
+"""`report`: the results of every recorded scenario against the paper's section 4.
+
+    python -m flexjoint_analysis.report [--results results] [--sampling-study auto|run|skip]
+
+For every results/<scenario>/bag (the five scenarios of the paper first, then any other) it reads the bag
+(run_data.load_run: the recorded messages, not an in-process run), writes results/<scenario>/summary.json
+(run_analysis.SUMMARY_KEYS) and the figures results/<scenario>/fig_*.png (the paper's Figs 2-9 and a log
+error plot), then results/comparison_errors.png and results/report.md: the comparison table, what the
+paper states, and a paragraph for every difference, with the numbers of the bags. The prose is the
+template templates/report.md.in (report_template.py); report_sections.py computes what goes into it and
+report_tables.py the tables.
+
+The sampling-time study (sampling_study.py, in-process runs) is read from results/sampling_study.json;
+`auto` runs it when that file is missing, `run` always, `skip` never.
+
+Exit status: 0; 2 if a scenario could not be reported (the reason on stderr, e.g. a bag without
+/flexjoint/state) or no bag was found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexjoint_analysis.report_sections import differences, study_section
+from flexjoint_analysis.report_tables import comparison_table, paper_table, run_records
+from flexjoint_analysis.report_template import g, mm, text
+from flexjoint_analysis.run_analysis import (
+    SETTLED_FROM_S,
+    StaticPrediction,
+    constraint_violation,
+    iteration_statistics,
+    static_prediction,
+    summarize,
+)
+from flexjoint_analysis.run_data import (
+    MissingTopicError,
+    RunData,
+    RunTiming,
+    load_run,
+    run_timing,
+    scenario_params,
+)
+
+__all__ = ["PAPER_SCENARIOS", "ScenarioReport", "find_scenarios", "analyse_scenario", "render_report", "main"]
+
+PAPER_SCENARIOS = (
+    "ideal",
+    "model_error",
+    "model_error_integral",
+    "model_error_consistent",
+    "model_error_integral_consistent",
+)
+
+
+@dataclass
+class ScenarioReport:
+    """Everything the report says about one scenario."""
+
+    run: RunData
+    params: dict[str, dict]
+    params_source: str
+    timing: RunTiming
+    summary: dict[str, Any]
+    violation: np.ndarray
+    iterations: dict[str, Any]
+    static: StaticPrediction
+    figures: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.run.scenario
+
+
+def find_scenarios(results_dir: Path) -> list[str]:
+    """Scenario folders with a bag: the paper's five in their order, then the others sorted."""
+    found = sorted(p.parent.name for p in Path(results_dir).glob("*/bag") if p.is_dir())
+    return [s for s in PAPER_SCENARIOS if s in found] + [s for s in found if s not in PAPER_SCENARIOS]
+
+
+def analyse_scenario(
+    results_dir: Path, scenario: str, *, config_dir: Path | None = None, figures: bool = True
+) -> ScenarioReport:
+    """Read one scenario's bag, write its summary.json (and figures); return the analysis."""
+    run = load_run(results_dir, scenario)
+    params, params_source = scenario_params(run, config_dir)
+    timing = run_timing(results_dir, run)
+    violation = constraint_violation(run, params)
+    summary = summarize(run, params, timing, violation)
+    out_dir = Path(results_dir) / scenario
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    cp = params["flexjoint_controller"]
+    report = ScenarioReport(
+        run=run,
+        params=params,
+        params_source=params_source,
+        timing=timing,
+        summary=summary,
+        violation=violation,
+        iterations=iteration_statistics(run, cp["tolerance"], cp["h_s"]),
+        static=static_prediction(params, run.theta[-1], run.contact_force[-1], float(run.t[-1])),
+    )
+    if figures:
+        from flexjoint_analysis.report_figures import scenario_figures
+
+        report.figures = dict(scenario_figures(run, out_dir))
+    return report
+
+
+# ------------------------------------------------------------------------------------------ the text
+
+
+def _pace_sentence(reports: list[ScenarioReport]) -> str:
+    """How fast the runs went: wall time per simulated time, and what a 'miss' means in lockstep."""
+    ratios = [
+        r.summary["wall_time_s"] / r.summary["duration_s"] for r in reports if r.summary["duration_s"] > 0
+    ]
+    if not ratios:
+        return ""
+    compared = "slower" if min(ratios) > 1 else "faster" if max(ratios) < 1 else "around"
+    sentence = text("pace", low=f"{min(ratios):.2g}", high=f"{max(ratios):.2g}", compared=compared)
+    modes = {r.params["flexjoint_plant"]["mode"] for r in reports if r.timing.source == "plant log"}
+    if modes == {"lockstep"}:
+        sentence += " " + text("pace_lockstep")
+    return sentence
+
+
+def _figure_lines(reports: list[ScenarioReport], results_dir: Path) -> list[str]:
+    lines: list[str] = []
+    for r in reports:
+        lines += [f"### `{r.name}`", ""]
+        for key, title in (
+            ("position", "position"),
+            ("force", "contact force"),
+            ("torque", "torques"),
+            ("errors", "errors (log)"),
+        ):
+            if key in r.figures:
+                rel = os.path.relpath(r.figures[key], results_dir)
+                lines.append(f"![{r.name}: {title}]({rel})")
+        lines.append("")
+    return lines
+
+
+def render_report(reports: list[ScenarioReport], study: dict | None, results_dir: Path) -> str:
+    """The text of results/report.md."""
+    by = {r.name: r for r in reports}
+    param_src = sorted(
+        {
+            r.params_source.split(":")[0] if ":" in r.params_source else "config/<scenario>.yaml"
+            for r in reports
+        }
+    )
+    from_config = all(r.params_source.startswith("config/") for r in reports)
+    intro = text(
+        "intro",
+        origins="; ".join(sorted({r.run.origin for r in reports})),
+        param_sources=", ".join(param_src),
+        param_note=text("params_from_config" if from_config else "params_from_bags"),
+        timing_sources=", ".join(sorted({r.timing.source for r in reports})),
+        pace=_pace_sentence(reports),
+        settled_s=f"{SETTLED_FROM_S:g}",
+    )
+    lines = [
+        intro,
+        "",
+        text("heading_summary"),
+        "",
+        *comparison_table(reports),
+        "",
+        text("heading_paper"),
+        "",
+        *paper_table(by, study),
+        "",
+        text("heading_differences"),
+        "",
+        *differences(by),
+    ]
+    if study:
+        lines += study_section(study, by)
+    lines += [text("figures"), "", *_figure_lines(reports, results_dir)]
+    lines += [text("heading_records"), "", *run_records(reports), ""]
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------ entry point
+
+
+def _load_or_run_study(results_dir: Path, mode: str) -> dict | None:
+    path = results_dir / "sampling_study.json"
+    if mode == "run" or (mode == "auto" and not path.is_file()):
+        from flexjoint_analysis.sampling_study import run_study
+
+        print("report: running the sampling-time study (in process) ...", flush=True)
+        path.write_text(json.dumps(run_study(), indent=2) + "\n")
+    if not path.is_file():
+        return None
+    study = json.loads(path.read_text())
+    png = results_dir / "sampling_study.png"
+    if not png.is_file() or png.stat().st_mtime < path.stat().st_mtime:
+        from flexjoint_analysis.sampling_study import plot_study
+
+        plot_study(study, png)
+    return study
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="report", description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--results",
+        default=os.environ.get("FLEXJOINT_RESULTS_DIR", "results"),
+        help="results root with <scenario>/bag folders (default: $FLEXJOINT_RESULTS_DIR or results)",
+    )
+    ap.add_argument(
+        "--config-dir",
+        default=None,
+        help="scenario parameter files <scenario>.yaml (default: flexjoint_core's config/)",
+    )
+    ap.add_argument("--scenarios", nargs="*", default=None, help="only these scenarios (default: every bag)")
+    ap.add_argument(
+        "--sampling-study",
+        choices=("auto", "run", "skip"),
+        default="auto",
+        help="auto: run the study if results/sampling_study.json is missing (default)",
+    )
+    ap.add_argument("--no-figures", action="store_true", help="summaries and report.md only")
+    args = ap.parse_args(argv)
+    results_dir = Path(args.results)
+    scenarios = args.scenarios or find_scenarios(results_dir)
+    if not scenarios:
+        print(f"report: no <scenario>/bag folder under {results_dir}", file=sys.stderr)
+        return 2
+    reports, failed = [], []
+    for scenario in scenarios:
+        try:
+            r = analyse_scenario(
+                results_dir,
+                scenario,
+                config_dir=Path(args.config_dir) if args.config_dir else None,
+                figures=not args.no_figures,
+            )
+        except (MissingTopicError, FileNotFoundError, ValueError) as exc:
+            print(f"report: {scenario}: {exc}", file=sys.stderr)
+            failed.append(scenario)
+            continue
+        reports.append(r)
+        s = r.summary
+        print(
+            f"report: {scenario}: max |e| {mm(s['max_position_error_m'])} mm, max force error "
+            f"{g(s['max_force_error_n'])} N, final {mm(s['final_position_error_m'])} mm / "
+            f"{g(s['final_force_error_n'])} N, iterations <= {s['iterations_max']}"
+        )
+    if reports:
+        if not args.no_figures:
+            from flexjoint_analysis.report_figures import plot_error_comparison
+
+            plot_error_comparison([r.run for r in reports], results_dir / "comparison_errors.png")
+        study = _load_or_run_study(results_dir, args.sampling_study)
+        (results_dir / "report.md").write_text(render_report(reports, study, results_dir))
+        print(f"report: wrote {results_dir / 'report.md'}")
+    return 2 if failed or not reports else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
