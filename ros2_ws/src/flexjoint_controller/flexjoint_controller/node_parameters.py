@@ -54,6 +54,36 @@ PLANT_NODE = (
         hi=1.0,
     ),
     ParamSpec("fault.seed", 0, "test/demo aid: seed of the fault injection's generator", lo=0, hi=2**31 - 1),
+    ParamSpec(
+        "fault.drop_torque_probability",
+        0.0,
+        "test/demo aid (fault injection): probability that an accepted torque answer is lost on arrival "
+        "(the plant holds the last torque: a miss); seeded by fault.seed",
+        lo=0.0,
+        hi=1.0,
+    ),
+    ParamSpec(
+        "fault.torque_delay_samples",
+        0,
+        "test/demo aid (fault injection, mode realtime only): torque answers take effect this many sample "
+        "periods after they arrive",
+        lo=0,
+        hi=10_000,
+    ),
+    ParamSpec(
+        "pairing.controller_node",
+        "/flexjoint_controller",
+        "fully qualified name of the node whose torque publisher may drive the plant; the plant binds to the "
+        "first of its publishers it accepts a command from (commands of any other publisher are refused)",
+    ),
+    ParamSpec(
+        "actuator.torque_limit_nm",
+        [600.0],
+        "the drive's torque limit, one value or one per joint [N m]: a command beyond it is clipped to it "
+        "and counted (the paper's example peaks at 293 N m)",
+        lo=0.0,
+        lo_open=True,
+    ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
 

@@ -55,6 +55,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
@@ -65,8 +66,11 @@ from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
+from flexjoint_core.command_guard import ActuatorLimit, CommandGuard, Verdict
 from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_plant.gid_subscription import GidSubscription
 
 NODE_NAME = "flexjoint_plant"
 START_POLL_S = 0.01  # how often the start condition is checked
@@ -76,6 +80,9 @@ ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (
 PROGRESS_PARTS = 10  # progress lines per run
 MISSED_KEPT = 10_000  # missed_steps keeps the latest this many
 PENDING_TAKE_LIMIT = 100  # torque commands a timer callback takes at most from the subscription's queue
+REFUSAL_DIAGNOSTICS_PERIOD_S = 0.5  # refused commands: ERROR on /diagnostics at the first of each sender,
+#                                     then at most this often
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # the graph's node name of an endpoint whose node it has not learnt yet
 
 
 class PlantNode(Node):
@@ -136,7 +143,18 @@ class PlantNode(Node):
         self._wrench_pub = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, qos)
         self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, qos)
         self._state_pub = self.create_publisher(FlexJointState, topics.STATE, qos)
-        self._torque_sub = self.create_subscription(TorqueCommand, topics.TORQUE, self._on_torque, qos)
+        # torque commands with the sending publisher's GID; applied only from the paired controller (pairing)
+        self._guard = CommandGuard(p["pairing.controller_node"], rebind_silence_s=self._watchdog_s)
+        self._limit = ActuatorLimit(p["actuator.torque_limit_nm"], self._n)
+        self._torque_fault = TorquePathFault(
+            p["fault.torque_delay_samples"], p["fault.drop_torque_probability"], (p["fault.seed"], 1),
+            lockstep=self._lockstep,
+        )
+        self._latency = LoopLatency(self.steps)
+        self._senders: dict[bytes, str] = {}  # publisher GID -> its node (fully qualified) per the graph
+        self._last_refusal_diag_s = -math.inf
+        self._torque_in = GidSubscription(self, TorqueCommand, topics.TORQUE, self._on_torque, qos)
+        self._torque_sub = self._torque_in.subscription
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
         self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
 
@@ -186,6 +204,8 @@ class PlantNode(Node):
             return
         if self._state_pub.get_subscription_count() < self._wait_for:
             return
+        if self._wait_for and not self._controller_in_graph():  # its name known, so its first answer counts
+            return
         # then let discovery settle: every endpoint the graph shows on our topics should be matched
         # (a late-joining participant's endpoints appear in the graph some ms before they match)
         unmatched = self._unmatched_endpoints()
@@ -228,6 +248,7 @@ class PlantNode(Node):
             k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg
         )
         self._diag_msg_stamp = state_msg.header.stamp
+        self._latency.published(k, time.monotonic())
         if self._drop_rng is not None and self._drop_rng.random() < self._drop_p:
             self.dropped_steps.append(k)  # fault injection: this state is lost
         else:
@@ -261,9 +282,12 @@ class PlantNode(Node):
         self.k += 1
         self._publish_sample()
 
-    def _on_torque(self, msg: TorqueCommand) -> None:
+    def _on_torque(self, msg: TorqueCommand, publisher_id: bytes) -> None:
+        verdict = self._admit(publisher_id)
+        if verdict is None:  # not the paired controller: refused, counted, reported
+            return
         if conversions.is_holding_command(msg):
-            self._on_holding_command(msg)
+            self._on_holding_command(msg, publisher_id, verdict)
             return
         # lockstep: only the answer to the current sample; realtime: the latest answer, late or not
         wanted = msg.step == self.k if self._lockstep else self._answered_step < msg.step <= self.k
@@ -276,20 +300,80 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"ignored torque command: {exc}", throttle_duration_sec=1.0)
             return
+        if self._torque_fault.drop():  # fault injection: lost on the way
+            return
+        torque = self._accept(publisher_id, verdict, torque)
         self._last_answer_s = time.monotonic()
         if self.watchdog_tripped:
             self.watchdog_tripped = False
             self.get_logger().info(f"torques are back (answer to sample {msg.step})")
             self._diagnose(DiagnosticStatus.OK, "running: torques are back")
         if self._lockstep:
+            self._latency.applied(msg.step, self._last_answer_s)
             self._advance(torque)
             if self._running:
                 self._timeout_timer.reset()
+        elif self._torque_fault.delay_samples:
+            self._torque_fault.delay(self.k, msg.step, torque)  # fault injection: applied at a later tick
         else:
             self._held_torque = torque
             self._answered_step = msg.step
+            self._latency.applied(msg.step, self._last_answer_s)
 
-    def _on_holding_command(self, msg: TorqueCommand) -> None:
+    # ------------------------------------------------------------------------------------ pairing
+    def _admit(self, publisher_id: bytes) -> Verdict | None:
+        """The command guard's verdict on a command of `publisher_id`; None (refused, counted, ERROR)."""
+        node = self._sender_node(publisher_id)
+        verdict = self._guard.check(publisher_id, node, time.monotonic(), self._bound_in_graph)
+        if not verdict.refused:
+            return verdict
+        sender = self._guard.senders.get(publisher_id)
+        message = (
+            f"refused {self._guard.refused} torque command(s); the last from {node or 'an unknown node'} "
+            f"(publisher {publisher_id.hex()}): {verdict.value}"
+        )
+        self.get_logger().error(message, throttle_duration_sec=1.0)
+        now = time.monotonic()
+        first = sender is not None and sender.count == 1
+        if first or now - self._last_refusal_diag_s >= REFUSAL_DIAGNOSTICS_PERIOD_S:
+            self._last_refusal_diag_s = now
+            self._diagnose(DiagnosticStatus.ERROR, message)
+        return None
+
+    def _accept(self, publisher_id: bytes, verdict: Verdict, torque: np.ndarray) -> np.ndarray:
+        """Bind / re-bind as the guard said; the torque within the actuator's limit (clipped, counted)."""
+        node = self._senders.get(publisher_id, "?")
+        if verdict is not Verdict.ACCEPT:
+            log = self.get_logger().info if verdict is Verdict.BIND else self.get_logger().warning
+            log(f"paired with {node} (publisher {publisher_id.hex()}): {verdict.value}")
+        self._guard.accepted(publisher_id, node, verdict, time.monotonic())
+        limited = self._limit.apply(torque)
+        if limited is not torque:
+            self.get_logger().warning(
+                f"torque {torque.tolist()} N m beyond the actuator limit {self._limit.limit_nm.tolist()} N m:"
+                " "
+                f"clipped ({self._limit.limited} so far)", throttle_duration_sec=1.0)
+        return limited
+
+    def _sender_node(self, publisher_id: bytes) -> str | None:
+        """The fully qualified node of a torque publisher per the ROS graph (None: not known yet)."""
+        if publisher_id not in self._senders:
+            for info in self.get_publishers_info_by_topic(topics.TORQUE):
+                if info.node_name and info.node_name != UNKNOWN_NODE:
+                    ns = info.node_namespace.rstrip("/")
+                    self._senders[bytes(info.endpoint_gid)] = f"{ns}/{info.node_name}"
+        return self._senders.get(publisher_id)
+
+    def _bound_in_graph(self) -> bool:
+        bound = self._guard.bound_id
+        return any(bytes(i.endpoint_gid) == bound for i in self.get_publishers_info_by_topic(topics.TORQUE))
+
+    def _controller_in_graph(self) -> bool:
+        for info in self.get_publishers_info_by_topic(topics.TORQUE):
+            self._sender_node(bytes(info.endpoint_gid))
+        return self._guard.controller_node in self._senders.values()
+
+    def _on_holding_command(self, msg: TorqueCommand, publisher_id: bytes, verdict: Verdict) -> None:
         """The controller's watchdog: hold this torque until the next answer (no sample is answered)."""
         try:
             torque = conversions.torque_array(msg, self._n)
@@ -300,7 +384,7 @@ class PlantNode(Node):
         if not self._running:
             self.ignored += 1
             return
-        self._held_torque = torque
+        self._held_torque = self._accept(publisher_id, verdict, torque)
         self.holding_commands += 1
         self.get_logger().warning(
             f"holding command from the controller (its last sample {msg.step}) while at sample {self.k}: "
@@ -325,15 +409,13 @@ class PlantNode(Node):
         """Handle the torque commands already received but not yet delivered: after a pause of the process the
         executor runs a ready timer before ready subscriptions, and an answer that did arrive in time would
         count as a miss. Uses the subscription handle's take_message (what the executor calls)."""
-        sub = self._torque_sub
         try:
-            with sub.handle:
-                for _ in range(PENDING_TAKE_LIMIT):
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if taken is None:
-                        return
-                    self._on_torque(taken[0])
-        except (AttributeError, TypeError, RuntimeError):  # no such API, or the node is going away
+            for _ in range(PENDING_TAKE_LIMIT):
+                taken = self._torque_in.take()
+                if taken is None:
+                    return
+                self._on_torque(*taken)
+        except (InvalidHandle, RuntimeError):  # the node is going away
             return
 
     def _on_timeout(self) -> None:
@@ -355,6 +437,10 @@ class PlantNode(Node):
         if not self._running:
             return
         self._take_pending_torques()
+        due = self._torque_fault.due(self.k)  # fault injection: delayed answers due now
+        if due is not None and due[0] > self._answered_step:
+            self._answered_step, self._held_torque = due
+            self._latency.applied(due[0], time.monotonic())
         if self._answered_step != self.k:
             self.misses += 1
             self.missed_steps.append(self.k)
@@ -369,22 +455,35 @@ class PlantNode(Node):
         self.wall_time_s = time.perf_counter() - self._wall0
         samples = self.k + 1
         faults = ""
-        if self.dropped_steps or self.holding_commands or self.watchdog_trips:
+        if self.dropped_steps or self.holding_commands or self.watchdog_trips or self._torque_fault.active:
             faults = (
-                f", {len(self.dropped_steps)} dropped states (fault injection), "
-                f"{self.holding_commands} holding commands, {self.watchdog_trips} watchdog trips"
+                f", {len(self.dropped_steps)} dropped states, {self._torque_fault.dropped} dropped torques "
+                f"(fault injection), {self.holding_commands} holding commands, "
+                f"{self.watchdog_trips} watchdog trips"
             )
-        level = DiagnosticStatus.ERROR if self.failure else DiagnosticStatus.OK
-        self._diagnose(level, "FAILED: " + self.failure if self.failure else "done")
+        guard = self._guard
+        pairing = (f"; paired with {guard.bound_node or 'none'}, {guard.rebinds} re-pairings, "
+                   f"{self._limit.limited} torque-limited commands; {self._latency.line()}")
+        level = DiagnosticStatus.ERROR if self.failure or guard.refused else DiagnosticStatus.OK
+        message = "FAILED: " + self.failure if self.failure else "done"
+        if guard.refused:
+            message += f"; refused {guard.refused} torque commands: {guard.summary()}"
+        self._diagnose(level, message)
         for pub in (*self._sample_pubs, self._diag_pub):
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.get_logger().info(
             f"{'FAILED' if self.failure else 'done'}: {samples} samples, {self.misses} misses, "
-            f"{self.ignored} ignored commands, wall time {self.wall_time_s:.3f} s, "
-            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']}){faults}"
+            f"{self.ignored} ignored commands, {self._guard.refused} refused commands (not the paired "
+            f"controller), wall time {self.wall_time_s:.3f} s, "
+            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']}){faults}{pairing}"
         )
         if not self.finished.done():
             self.finished.set_result(True)
+
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        if hasattr(self, "_torque_in"):
+            self._torque_in.destroy()
 
     def _diagnose(self, level: bytes, message: str) -> None:
         """/diagnostics (name flexjoint_plant) with the run's fault counts."""
@@ -397,7 +496,15 @@ class PlantNode(Node):
             "dropped states (fault injection)": len(self.dropped_steps),
             "watchdog trips": self.watchdog_trips,
             "mode": self.params["mode"],
+            "paired with": f"{self._guard.bound_node} ({(self._guard.bound_id or b'').hex()})",
+            "re-pairings": self._guard.rebinds,
+            "refused commands": self._guard.refused,
+            "refused from": self._guard.summary(),
+            "torque-limited commands": self._limit.limited,
+            "dropped torques (fault injection)": self._torque_fault.dropped,
         }
+        if not self._running and self.k > 0:
+            values.update({f"latency {k}": v for k, v in self._latency.summary().items()})
         stamp = self._diag_msg_stamp
         msg = conversions.diagnostics_msg(stamp, NODE_NAME, "flexjoint", level, message, values)
         self._diag_pub.publish(msg)
