@@ -282,12 +282,13 @@ def test_bad_message_flood_never_publishes_non_finite_torque(ros, helpers, refer
 def test_plant_rejects_bad_torque_commands(ros, helpers):
     """The plant ignores (and counts) a torque with NaN, the wrong length, or answering another sample; it
     waits for the answer (lockstep) and never integrates a bad torque."""
+    probe = ros.probe()  # the plant's controller here (pairing.controller_node)
     plant = ros.add(PlantNode(
         cli_args=helpers.params_file_args(),
-        parameter_overrides=[Parameter("duration_s", value=0.005), Parameter("timeout_s", value=5.0)],
+        parameter_overrides=[Parameter("duration_s", value=0.005), Parameter("timeout_s", value=5.0),
+                             Parameter("pairing.controller_node", value=probe.get_fully_qualified_name())],
         context=ros.context,
     ))
-    probe = ros.probe()
     pub = probe.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
     states = {}
     probe.create_subscription(FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m),

@@ -300,13 +300,15 @@ def test_watchdog_controller_warns_without_state_publisher(ros, helpers):
 
 
 def _plant_with_answerer(ros, helpers, params, duration_s):
+    probe = ros.probe()  # the plant's controller here (pairing.controller_node)
     plant = ros.add(PlantNode(
         cli_args=helpers.params_file_args(),
         parameter_overrides=[Parameter("duration_s", value=duration_s),
-                             Parameter("wait_for_subscribers", value=1), *params],
+                             Parameter("wait_for_subscribers", value=1),
+                             Parameter("pairing.controller_node", value=probe.get_fully_qualified_name()),
+                             *params],
         context=ros.context,
     ))
-    probe = ros.probe()
     pub = probe.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
     state = {"answer": True, "states": {}, "diag": []}
 
