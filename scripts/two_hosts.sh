@@ -169,6 +169,7 @@ start_node() {
   echo "$*" >"$out/logs/$role.log"
   ip netns exec "$ns" env FASTRTPS_DEFAULT_PROFILES_FILE="$xml" setsid "$@" >>"$out/logs/$role.log" 2>&1 </dev/null &
   pids[$role]=$!
+  echo "${pids[$role]} $role" >>"$out/logs/pids"
 }
 exe() { echo "$root/ros2_ws/install/$1/lib/$1/$2"; }
 wait_for() {  # CONDITION DESCRIPTION ROLE...
