@@ -39,8 +39,24 @@ Faults (docs/reliability.md):
 - Fault injection (a test/demo aid, off by default): fault.drop_state_probability drops that share of the
   /flexjoint/state messages (seeded by fault.seed; the sample's other topics are published); `dropped_steps`
   lists them. In lockstep a dropped state costs one timeout_s miss.
+- Fault injection on the torque path (off by default; the kernel here has no netem):
+  fault.drop_torque_probability loses that share of the accepted answers (seeded by fault.seed), and in
+  realtime fault.torque_delay_samples applies each answer that many ticks after it arrived
+  (flexjoint_core.torque_path). The done line reports the loop latency: state k published -> its answer
+  applied (median, p99, max).
+Pairing (docs/reliability.md, "Only the paired controller drives the plant"; flexjoint_core.command_guard):
+torque commands are taken with the sending publisher's GID (gid_subscription: rclpy 7.1 does not expose it)
+and applied only from the one publisher the plant bound to: the first it accepts whose node the ROS graph
+names `pairing.controller_node`. Any other publisher's commands (answers and holding commands) are refused,
+counted per sender, logged and reported as ERROR on /diagnostics (at a sender's first refusal, then at most
+every 0.5 s) and in the done line. Re-binding, to another publisher of that node only: once the bound one has
+left the graph or has been silent for watchdog_timeout_s (a controller restart). Sample 0 is published only
+once the graph names a publisher of pairing.controller_node (when wait_for_subscribers >= 1).
+Actuator limit: actuator.torque_limit_nm (one value or one per joint, default 600 N m; the paper's example
+peaks at 293 N m): a command beyond it is clipped to it, as a drive's current limit does, and counted.
 /diagnostics (name flexjoint_plant): at the first sample, on every level change, and at the end, with the
-counts (misses, ignored commands, holding commands, dropped states, watchdog trips).
+counts (misses, ignored and refused commands, holding commands, dropped states and torques, watchdog trips,
+torque-limited commands, the paired publisher; at the end the latency).
 """
 
 from __future__ import annotations
@@ -66,11 +82,11 @@ from flexjoint_controller import conversions, node_parameters, spinning, topics
 from flexjoint_controller.node_parameters import declare_and_validate, exit_on_config_error
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
-from flexjoint_core.command_guard import ActuatorLimit, CommandGuard, Verdict
+from flexjoint_core.command_guard import Verdict
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
-from flexjoint_plant.gid_subscription import GidSubscription
+from flexjoint_plant.pairing import TorqueInput
 
 NODE_NAME = "flexjoint_plant"
 START_POLL_S = 0.01  # how often the start condition is checked
@@ -80,9 +96,6 @@ ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (
 PROGRESS_PARTS = 10  # progress lines per run
 MISSED_KEPT = 10_000  # missed_steps keeps the latest this many
 PENDING_TAKE_LIMIT = 100  # torque commands a timer callback takes at most from the subscription's queue
-REFUSAL_DIAGNOSTICS_PERIOD_S = 0.5  # refused commands: ERROR on /diagnostics at the first of each sender,
-#                                     then at most this often
-UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # the graph's node name of an endpoint whose node it has not learnt yet
 
 
 class PlantNode(Node):
@@ -144,16 +157,17 @@ class PlantNode(Node):
         self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, qos)
         self._state_pub = self.create_publisher(FlexJointState, topics.STATE, qos)
         # torque commands with the sending publisher's GID; applied only from the paired controller (pairing)
-        self._guard = CommandGuard(p["pairing.controller_node"], rebind_silence_s=self._watchdog_s)
-        self._limit = ActuatorLimit(p["actuator.torque_limit_nm"], self._n)
         self._torque_fault = TorquePathFault(
             p["fault.torque_delay_samples"], p["fault.drop_torque_probability"], (p["fault.seed"], 1),
             lockstep=self._lockstep,
         )
         self._latency = LoopLatency(self.steps)
-        self._senders: dict[bytes, str] = {}  # publisher GID -> its node (fully qualified) per the graph
-        self._last_refusal_diag_s = -math.inf
-        self._torque_in = GidSubscription(self, TorqueCommand, topics.TORQUE, self._on_torque, qos)
+        self._torque_in = TorqueInput(
+            self, TorqueCommand, topics.TORQUE, qos, on_command=self._on_torque,
+            controller_node=p["pairing.controller_node"], rebind_silence_s=self._watchdog_s,
+            limit_nm=p["actuator.torque_limit_nm"], n=self._n, report=self._diagnose,
+        )
+        self._guard, self._limit = self._torque_in.guard, self._torque_in.limit
         self._torque_sub = self._torque_in.subscription
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
         self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
@@ -204,7 +218,8 @@ class PlantNode(Node):
             return
         if self._state_pub.get_subscription_count() < self._wait_for:
             return
-        if self._wait_for and not self._controller_in_graph():  # its name known, so its first answer counts
+        # the controller's node named in the graph, so that its first answer is accepted
+        if self._wait_for and not self._torque_in.controller_in_graph():
             return
         # then let discovery settle: every endpoint the graph shows on our topics should be matched
         # (a late-joining participant's endpoints appear in the graph some ms before they match)
@@ -282,10 +297,8 @@ class PlantNode(Node):
         self.k += 1
         self._publish_sample()
 
-    def _on_torque(self, msg: TorqueCommand, publisher_id: bytes) -> None:
-        verdict = self._admit(publisher_id)
-        if verdict is None:  # not the paired controller: refused, counted, reported
-            return
+    def _on_torque(self, msg: TorqueCommand, publisher_id: bytes, verdict: Verdict) -> None:
+        """A command the pairing admits (TorqueInput: anyone else's are refused, counted, reported)."""
         if conversions.is_holding_command(msg):
             self._on_holding_command(msg, publisher_id, verdict)
             return
@@ -302,7 +315,7 @@ class PlantNode(Node):
             return
         if self._torque_fault.drop():  # fault injection: lost on the way
             return
-        torque = self._accept(publisher_id, verdict, torque)
+        torque = self._torque_in.accept(publisher_id, verdict, torque)
         self._last_answer_s = time.monotonic()
         if self.watchdog_tripped:
             self.watchdog_tripped = False
@@ -320,59 +333,6 @@ class PlantNode(Node):
             self._answered_step = msg.step
             self._latency.applied(msg.step, self._last_answer_s)
 
-    # ------------------------------------------------------------------------------------ pairing
-    def _admit(self, publisher_id: bytes) -> Verdict | None:
-        """The command guard's verdict on a command of `publisher_id`; None (refused, counted, ERROR)."""
-        node = self._sender_node(publisher_id)
-        verdict = self._guard.check(publisher_id, node, time.monotonic(), self._bound_in_graph)
-        if not verdict.refused:
-            return verdict
-        sender = self._guard.senders.get(publisher_id)
-        message = (
-            f"refused {self._guard.refused} torque command(s); the last from {node or 'an unknown node'} "
-            f"(publisher {publisher_id.hex()}): {verdict.value}"
-        )
-        self.get_logger().error(message, throttle_duration_sec=1.0)
-        now = time.monotonic()
-        first = sender is not None and sender.count == 1
-        if first or now - self._last_refusal_diag_s >= REFUSAL_DIAGNOSTICS_PERIOD_S:
-            self._last_refusal_diag_s = now
-            self._diagnose(DiagnosticStatus.ERROR, message)
-        return None
-
-    def _accept(self, publisher_id: bytes, verdict: Verdict, torque: np.ndarray) -> np.ndarray:
-        """Bind / re-bind as the guard said; the torque within the actuator's limit (clipped, counted)."""
-        node = self._senders.get(publisher_id, "?")
-        if verdict is not Verdict.ACCEPT:
-            log = self.get_logger().info if verdict is Verdict.BIND else self.get_logger().warning
-            log(f"paired with {node} (publisher {publisher_id.hex()}): {verdict.value}")
-        self._guard.accepted(publisher_id, node, verdict, time.monotonic())
-        limited = self._limit.apply(torque)
-        if limited is not torque:
-            self.get_logger().warning(
-                f"torque {torque.tolist()} N m beyond the actuator limit {self._limit.limit_nm.tolist()} N m:"
-                " "
-                f"clipped ({self._limit.limited} so far)", throttle_duration_sec=1.0)
-        return limited
-
-    def _sender_node(self, publisher_id: bytes) -> str | None:
-        """The fully qualified node of a torque publisher per the ROS graph (None: not known yet)."""
-        if publisher_id not in self._senders:
-            for info in self.get_publishers_info_by_topic(topics.TORQUE):
-                if info.node_name and info.node_name != UNKNOWN_NODE:
-                    ns = info.node_namespace.rstrip("/")
-                    self._senders[bytes(info.endpoint_gid)] = f"{ns}/{info.node_name}"
-        return self._senders.get(publisher_id)
-
-    def _bound_in_graph(self) -> bool:
-        bound = self._guard.bound_id
-        return any(bytes(i.endpoint_gid) == bound for i in self.get_publishers_info_by_topic(topics.TORQUE))
-
-    def _controller_in_graph(self) -> bool:
-        for info in self.get_publishers_info_by_topic(topics.TORQUE):
-            self._sender_node(bytes(info.endpoint_gid))
-        return self._guard.controller_node in self._senders.values()
-
     def _on_holding_command(self, msg: TorqueCommand, publisher_id: bytes, verdict: Verdict) -> None:
         """The controller's watchdog: hold this torque until the next answer (no sample is answered)."""
         try:
@@ -384,7 +344,7 @@ class PlantNode(Node):
         if not self._running:
             self.ignored += 1
             return
-        self._held_torque = self._accept(publisher_id, verdict, torque)
+        self._held_torque = self._torque_in.accept(publisher_id, verdict, torque)
         self.holding_commands += 1
         self.get_logger().warning(
             f"holding command from the controller (its last sample {msg.step}) while at sample {self.k}: "
@@ -410,11 +370,7 @@ class PlantNode(Node):
         executor runs a ready timer before ready subscriptions, and an answer that did arrive in time would
         count as a miss. Uses the subscription handle's take_message (what the executor calls)."""
         try:
-            for _ in range(PENDING_TAKE_LIMIT):
-                taken = self._torque_in.take()
-                if taken is None:
-                    return
-                self._on_torque(*taken)
+            self._torque_in.take_pending(PENDING_TAKE_LIMIT)
         except (InvalidHandle, RuntimeError):  # the node is going away
             return
 
@@ -462,8 +418,7 @@ class PlantNode(Node):
                 f"{self.watchdog_trips} watchdog trips"
             )
         guard = self._guard
-        pairing = (f"; paired with {guard.bound_node or 'none'}, {guard.rebinds} re-pairings, "
-                   f"{self._limit.limited} torque-limited commands; {self._latency.line()}")
+        pairing = f"; {self._torque_in.done_text()}; {self._latency.line()}"
         level = DiagnosticStatus.ERROR if self.failure or guard.refused else DiagnosticStatus.OK
         message = "FAILED: " + self.failure if self.failure else "done"
         if guard.refused:
@@ -496,11 +451,7 @@ class PlantNode(Node):
             "dropped states (fault injection)": len(self.dropped_steps),
             "watchdog trips": self.watchdog_trips,
             "mode": self.params["mode"],
-            "paired with": f"{self._guard.bound_node} ({(self._guard.bound_id or b'').hex()})",
-            "re-pairings": self._guard.rebinds,
-            "refused commands": self._guard.refused,
-            "refused from": self._guard.summary(),
-            "torque-limited commands": self._limit.limited,
+            **self._torque_in.diagnostic_values(),
             "dropped torques (fault injection)": self._torque_fault.dropped,
         }
         if not self._running and self.k > 0:
