@@ -84,6 +84,20 @@ PLANT_NODE = (
         lo=0.0,
         lo_open=True,
     ),
+    ParamSpec(
+        "wait_for_recorder",
+        "",
+        "name of a recorder node (e.g. flexjoint_recorder) that must subscribe to, and have matched, "
+        "every topic the plant publishes before sample 0, so that its bag starts at sample 0; empty: none",
+    ),
+    ParamSpec(
+        "start_timeout_s",
+        60.0,
+        "give up (FAILED, exit status 1) if the start conditions do not hold within this time [s]",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
 
