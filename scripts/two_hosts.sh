@@ -14,6 +14,8 @@
 #     --rogue                    a third namespace on the same link runs a rogue torque publisher
 #                                (python -m flexjoint_tools.rogue_torque, 900 N m on every sample)
 #     --out DIR                  output folder (default results/two_hosts); DIR/bag, DIR/logs, DIR/summary.json
+#     --print-profile ADDRESS PEER...  print the Fast DDS profile of a machine with ADDRESS talking to PEER(s)
+#                                and exit (no root needed; for two real machines, README "Running on two machines")
 #
 # Addresses: 10.213.0.1 (robot side), 10.213.0.2 (controller side), 10.213.0.3 (rogue), private to these
 # namespaces (FLEXJOINT_SUBNET=10.213.0 changes the first three bytes). Each side gets its own Fast DDS profile
@@ -26,6 +28,26 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
+# profile_xml ADDRESS PEER...: the Fast DDS profile of one side: UDPv4 on ADDRESS only (no shared memory),
+# ADDRESS and the peers as initial peers, announcements every 0.25 s
+profile_xml() {
+  local address=$1 peer
+  shift
+  echo '<?xml version="1.0" encoding="UTF-8"?>'
+  echo '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>'
+  echo "  <transport_descriptors><transport_descriptor><transport_id>link</transport_id><type>UDPv4</type>"
+  echo "    <interfaceWhiteList><address>$address</address></interfaceWhiteList>"
+  echo "  </transport_descriptor></transport_descriptors>"
+  echo '  <participant profile_name="flexjoint_two_hosts" is_default_profile="true"><rtps>'
+  echo "    <userTransports><transport_id>link</transport_id></userTransports>"
+  echo "    <useBuiltinTransports>false</useBuiltinTransports>"
+  echo "    <builtin><discovery_config><leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement></discovery_config>"
+  echo "      <initialPeersList>"
+  for peer in "$address" "$@"; do echo "        <locator><udpv4><address>$peer</address></udpv4></locator>"; done
+  echo "      </initialPeersList></builtin>"
+  echo "  </rtps></participant>"
+  echo "</profiles></dds>"
+}
 mode=lockstep duration=0.3 h="" scenario=ideal delay=0 drop=0.0 rogue=0 out="$root/results/two_hosts"
 while [ $# -gt 0 ]; do
   case $1 in
@@ -37,6 +59,7 @@ while [ $# -gt 0 ]; do
     --drop) drop=$2; shift 2 ;;
     --rogue) rogue=1; shift ;;
     --out) out=$2; shift 2 ;;
+    --print-profile) shift; profile_xml "$@"; exit 0 ;;
     -h | --help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) echo "[two_hosts] unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -116,31 +139,10 @@ for host in "${hosts[@]}"; do
 done
 log "link: $ns_robot $if_robot $ip_robot <-> $ns_ctrl $if_ctrl $ip_ctrl$([ "$rogue" = 1 ] && echo ", rogue $ns_rogue $if_rogue $ip_rogue")"
 
-# profile SIDE ADDRESS PEER...: UDPv4 on ADDRESS only, the peers as initial peers, no shared memory
-profile() {
-  local file="$out/fastdds_$1.xml" address=$2 peer
-  shift 2
-  {
-    echo '<?xml version="1.0" encoding="UTF-8"?>'
-    echo '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>'
-    echo "  <transport_descriptors><transport_descriptor><transport_id>link</transport_id><type>UDPv4</type>"
-    echo "    <interfaceWhiteList><address>$address</address></interfaceWhiteList>"
-    echo "  </transport_descriptor></transport_descriptors>"
-    echo '  <participant profile_name="flexjoint_two_hosts" is_default_profile="true"><rtps>'
-    echo "    <userTransports><transport_id>link</transport_id></userTransports>"
-    echo "    <useBuiltinTransports>false</useBuiltinTransports>"
-    echo "    <builtin><discovery_config><leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement></discovery_config>"
-    echo "      <initialPeersList>"
-    for peer in "$address" "$@"; do echo "        <locator><udpv4><address>$peer</address></udpv4></locator>"; done
-    echo "      </initialPeersList></builtin>"
-    echo "  </rtps></participant>"
-    echo "</profiles></dds>"
-  } >"$file"
-  echo "$file"
-}
-xml_robot=$(profile robot "$ip_robot" "$ip_ctrl")
-xml_ctrl=$(profile ctrl "$ip_ctrl" "$ip_robot")
-xml_rogue=$(profile rogue "$ip_rogue" "$ip_robot")
+xml_robot="$out/fastdds_robot.xml" xml_ctrl="$out/fastdds_ctrl.xml" xml_rogue="$out/fastdds_rogue.xml"
+profile_xml "$ip_robot" "$ip_ctrl" >"$xml_robot"
+profile_xml "$ip_ctrl" "$ip_robot" >"$xml_ctrl"
+profile_xml "$ip_rogue" "$ip_robot" >"$xml_rogue"
 
 counters() {  # JSON of the veth ends' and lo's counters
   local first=1 host ns dev
@@ -172,6 +174,17 @@ start_node() {
   echo "${pids[$role]} $role" >>"$out/logs/pids"
 }
 exe() { echo "$root/ros2_ws/install/$1/lib/$1/$2"; }
+# recorder_matched FILE TOPIC[=N]...: every TOPIC has N (default 1) matched publishers in the recorder's FILE
+# ("<topic> <n>" lines), as in run_demo.sh
+recorder_matched() {
+  local file=$1 topic
+  shift
+  [ -f "$file" ] || return 1
+  for topic in "$@"; do
+    awk -v t="${topic%=*}" -v n="$([ "$topic" = "${topic%=*}" ] && echo 1 || echo "${topic#*=}")" \
+      '$1 == t && $2 >= n { found = 1 } END { exit !found }' "$file" || return 1
+  done
+}
 wait_for() {  # CONDITION DESCRIPTION ROLE...
   local condition=$1 what=$2 deadline=$(( $(date +%s) + 30 )) role
   shift 2
@@ -202,16 +215,24 @@ topics=${topics//$'\n'/}
 before=$(counters)
 
 start_node recorder "$ns_robot" "$xml_robot" "$(exe flexjoint_tools recorder)" "${ros_args[@]}" \
-  -p "output_dir:=$out/bag" -p "topics:=$topics" -p 'transient_local_topics:=["/flexjoint/trajectory"]'
+  -p "output_dir:=$out/bag" -p "topics:=$topics" -p 'transient_local_topics:=["/flexjoint/trajectory"]' \
+  -p "params_file:=$params" -p "scenario:=$scenario"
 wait_for "[ -f '$out/bag.ready' ]" "recorder ready" recorder
 start_node trajectory "$ns_ctrl" "$xml_ctrl" "$(exe flexjoint_controller trajectory_node)" "${ros_args[@]}" "${node_params[@]}"
 start_node controller "$ns_ctrl" "$xml_ctrl" "$(exe flexjoint_controller controller_node)" "${ros_args[@]}" "${node_params[@]}"
 wait_for "grep -q 'controller ready' '$out/logs/controller.log'" "controller received the trajectory" controller trajectory
+torque_publishers=1
 if [ "$rogue" = 1 ]; then
   start_node rogue "$ns_rogue" "$xml_rogue" python -m flexjoint_tools.rogue_torque
+  torque_publishers=2  # the bag is to hold the rogue's commands too
 fi
+# the recorder (robot side) must have matched the other side's publishers across the link before sample 0;
+# the plant waits for its own publishers to match the recorder (wait_for_recorder)
+wait_for "recorder_matched '$out/bag.matched' /flexjoint/torque=$torque_publishers /flexjoint/controller_state \
+  /flexjoint/reference /flexjoint/trajectory" "recorder matched the other side's publishers" controller trajectory recorder
 start_node plant "$ns_robot" "$xml_robot" "$(exe flexjoint_plant plant_node)" "${ros_args[@]}" "${node_params[@]}" \
   -p "flexjoint_plant:mode:=$mode" -p flexjoint_plant:wait_for_subscribers:=1 -p flexjoint_plant:start_delay_s:=1.0 \
+  -p flexjoint_plant:wait_for_recorder:=flexjoint_recorder \
   -p "flexjoint_plant:fault.torque_delay_samples:=$delay" -p "flexjoint_plant:fault.drop_torque_probability:=$drop"
 log "plant ($mode, $duration s) in $ns_robot; controller in $ns_ctrl$([ "$rogue" = 1 ] && echo "; rogue in $ns_rogue")"
 set +e

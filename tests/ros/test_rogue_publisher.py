@@ -81,6 +81,7 @@ def test_rogue_torque_publisher_is_refused_counted_reported_and_changes_nothing(
         assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
         steps = plant.steps
         _spin_until(executor, lambda: len(got["state"]) >= steps and len(got["cs"]) >= steps, 5.0)
+        _spin_until(executor, lambda: len(torques) == 2 and min(map(len, torques.values())) >= steps, 5.0)
         _spin_until(executor, lambda: diagnostics and diagnostics[-1].message.startswith("done"), 5.0)
 
         # the loop is exactly the undisturbed one
