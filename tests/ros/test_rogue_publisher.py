@@ -19,10 +19,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from flexjoint_controller import topics
+from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.simulation import scenario_path, simulate
+from flexjoint_core.assembly import build_plant
+from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
 from flexjoint_plant.gid_subscription import GidSubscription
 from flexjoint_plant.plant_node import PlantNode
@@ -120,6 +121,53 @@ def test_rogue_torque_publisher_is_refused_counted_reported_and_changes_nothing(
         print(f"\nrogue: {rogue.sent} commands of 900 N m, {plant._guard.refused} refused; states and the "
               f"controller's torques bitwise equal to simulate(); {plant._latency.line()}")
         torque_in.destroy()
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_actuator_limit_clips_a_paired_command_like_a_drive():
+    """The paired publisher (a probe playing the controller) commands 900 N m on joint 1 at sample 0: the
+    plant applies 600 N m (actuator.torque_limit_nm), counts it, and the next state is the eq-(30) step with
+    the clipped torque, bit for bit (not the one with 900 N m)."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+    try:
+        probe = rclpy.create_node("fj_test_limit_probe", context=context)
+        nodes.append(probe)
+        pub = probe.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
+        states: dict[int, FlexJointState] = {}
+        probe.create_subscription(FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m),
+                                  topics.LOOP_QOS)
+        plant = PlantNode(
+            cli_args=["--ros-args", "--params-file", str(scenario_path(SCENARIO))],
+            parameter_overrides=[
+                Parameter("duration_s", value=0.002), Parameter("wait_for_subscribers", value=1),
+                Parameter("pairing.controller_node", value=probe.get_fully_qualified_name()),
+            ],
+            context=context,
+        )
+        nodes.append(plant)
+        for node in nodes:
+            executor.add_node(node)
+        assert _spin_until(executor, lambda: 0 in states, 10.0)
+        setup = build_plant(load_params(SCENARIO)["flexjoint_plant"])
+        static = setup.robot.K * (setup.state0.psi - setup.state0.theta)
+        command = static + np.array([900.0, 0.0, 0.0])
+        pub.publish(conversions.torque_command_msg(0, states[0].header.stamp, command))
+        assert _spin_until(executor, lambda: 1 in states, 10.0)
+        clipped = np.clip(command, -600.0, 600.0)
+        assert clipped[0] == 600.0 and plant._limit.limited == 1
+        assert plant._limit.peak_request_nm == command[0]
+        want = setup.plant.step(setup.state0, clipped)
+        np.testing.assert_array_equal(states[1].theta, want.theta)
+        np.testing.assert_array_equal(states[1].psi, want.psi)
+        unclipped = setup.plant.step(setup.state0, command)
+        assert not np.array_equal(np.array(states[1].psi), unclipped.psi)
     finally:
         executor.shutdown()
         for node in nodes:

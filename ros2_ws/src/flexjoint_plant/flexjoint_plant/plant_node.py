@@ -413,7 +413,7 @@ class PlantNode(Node):
     def _take_pending_torques(self) -> None:
         """Handle the torque commands already received but not yet delivered: after a pause of the process the
         executor runs a ready timer before ready subscriptions, and an answer that did arrive in time would
-        count as a miss. Uses the subscription handle's take_message (what the executor calls)."""
+        count as a miss. Takes them like the executor does (TorqueInput: with the publisher's GID, paired)."""
         try:
             self._torque_in.take_pending(PENDING_TAKE_LIMIT)
         except (InvalidHandle, RuntimeError):  # the node is going away
