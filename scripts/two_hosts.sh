@@ -241,6 +241,7 @@ plant_status=$?
 set -e
 unset "pids[plant]"
 sleep 1.0  # the recorder writes what it has queued
+ls /dev/shm >"$out/logs/dev_shm.txt"  # while the other nodes run: Fast DDS SHM ports of this domain? (none)
 roles=(controller trajectory recorder)
 [ "$rogue" = 1 ] && roles=(rogue "${roles[@]}")
 stop_nodes "${roles[@]}"
@@ -251,4 +252,5 @@ grep -E "done:|FAILED" "$out/logs/plant.log" | sed 's/^\[[A-Z]*\] \[[0-9.]*\] / 
 python -m flexjoint_tools.two_hosts_check --bag "$out/bag" --plant-log "$out/logs/plant.log" \
   --scenario "$scenario" --duration "$duration" --mode "$mode" ${h:+--h "$h"} \
   $([ "$rogue" = 1 ] && echo "--rogue-log $out/logs/rogue.log") \
-  --counters-before "$before" --counters-after "$after" --summary "$out/summary.json"
+  --counters-before "$before" --counters-after "$after" --domain "$ROS_DOMAIN_ID" \
+  --shm-listing "$out/logs/dev_shm.txt" --summary "$out/summary.json"

@@ -95,6 +95,7 @@ def test_two_hosts_lockstep_equals_simulate_over_the_link(tmp_path):
     summary, stdout = _run(tmp_path / "run", "--duration", str(DURATION_S))
     assert f"done: {SAMPLES} samples, 0 misses, 0 ignored commands, 0 refused commands" in stdout
     assert summary["equal_to_simulate_bitwise"] and summary["failures"] == []
+    assert summary["shm_port_files"] == []  # no shared memory: nothing bypassed the link
     _assert_bag_is_simulate(tmp_path / "run" / "bag", _reference(), rogue=False)
     link = summary["interfaces"]
     # every torque crossed the link (controller side -> robot side), every state the other way

@@ -99,12 +99,30 @@ def check(args: argparse.Namespace) -> tuple[dict, list[str]]:
             failures.append("the rogue sent nothing (did it discover the plant?)")
         elif summary.get("refused", 0) == 0:
             failures.append("the plant refused no rogue command")
+    if args.shm_listing:
+        names = Path(args.shm_listing).read_text().split()
+        summary["shm_port_files"] = shm_port_files(args.domain, names)
+        if summary["shm_port_files"]:
+            failures.append(f"shared-memory ports of domain {args.domain}: {summary['shm_port_files']}")
     if args.counters_before and args.counters_after:
         before, after = json.loads(args.counters_before), json.loads(args.counters_after)
         summary["interfaces"] = {
             name: {key: after[name][key] - before[name][key] for key in after[name]} for name in after
         }
     return summary, failures
+
+
+def shm_port_files(domain: int, names: list[str]) -> list[str]:
+    """The Fast DDS shared-memory port files (`fastrtps_port<N>`) among `names` (a listing of /dev/shm taken
+    while the participants run: they remove theirs at exit) on the domain's ports 7400 + 250 domain + 0..249.
+    None when no participant of the domain uses the SHM transport (which would carry data past the link)."""
+    low = 7400 + 250 * domain
+    found = []
+    for name in names:
+        digits = name.removeprefix("fastrtps_port").split("_")[0] if name.startswith("fastrtps_port") else ""
+        if digits.isdigit() and low <= int(digits) < low + 250:
+            found.append(name)
+    return sorted(found)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--counters-before")
     parser.add_argument("--counters-after")
     parser.add_argument("--summary")
+    parser.add_argument("--domain", type=int, default=0, help="ROS_DOMAIN_ID of the run")
+    parser.add_argument("--shm-listing", help="/dev/shm listed during the run: no SHM port of --domain")
     args = parser.parse_args(argv)
     summary, failures = check(args)
     summary["failures"] = failures
