@@ -46,6 +46,11 @@ profile_xml() {
   for peer in "$address" "$@"; do echo "        <locator><udpv4><address>$peer</address></udpv4></locator>"; done
   echo "      </initialPeersList></builtin>"
   echo "  </rtps></participant>"
+  # writers announce every 0.1 s (Fast DDS: 3 s), so that the acknowledgements the plant waits for at its end
+  # and the repair of a datagram lost on the link come within 0.1 s
+  echo '  <data_writer profile_name="flexjoint_two_hosts_writer" is_default_profile="true"><times>'
+  echo "    <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>"
+  echo "  </times></data_writer>"
   echo "</profiles></dds>"
 }
 mode=lockstep duration=0.3 h="" scenario=ideal delay=0 drop=0.0 rogue=0 out="$root/results/two_hosts"
@@ -144,6 +149,9 @@ profile_xml "$ip_robot" "$ip_ctrl" >"$xml_robot"
 profile_xml "$ip_ctrl" "$ip_robot" >"$xml_ctrl"
 profile_xml "$ip_rogue" "$ip_robot" >"$xml_rogue"
 
+udp_errors() {  # NS: the namespace's UDP RcvbufErrors (datagrams dropped: a socket's receive buffer was full)
+  ip netns exec "$1" awk '$1 == "Udp:" { if (seen) { print $col; exit } for (i = 2; i <= NF; i++) if ($i == "RcvbufErrors") col = i; seen = 1 }' /proc/net/snmp
+}
 counters() {  # JSON of the veth ends' and lo's counters
   local first=1 host ns dev
   printf '{'
@@ -153,11 +161,11 @@ counters() {  # JSON of the veth ends' and lo's counters
       [ $first = 1 ] || printf ','
       first=0
       printf '"%s/%s": {' "${ns#"$tag-"}" "$( [ "$dev" = lo ] && echo lo || echo link)"
-      printf '"rx_bytes": %s, "tx_bytes": %s, "rx_packets": %s, "tx_packets": %s}' \
+      printf '"rx_bytes": %s, "tx_bytes": %s, "rx_packets": %s, "tx_packets": %s, "udp_rcvbuf_errors": %s}' \
         "$(ip netns exec "$ns" cat "/sys/class/net/$dev/statistics/rx_bytes")" \
         "$(ip netns exec "$ns" cat "/sys/class/net/$dev/statistics/tx_bytes")" \
         "$(ip netns exec "$ns" cat "/sys/class/net/$dev/statistics/rx_packets")" \
-        "$(ip netns exec "$ns" cat "/sys/class/net/$dev/statistics/tx_packets")"
+        "$(ip netns exec "$ns" cat "/sys/class/net/$dev/statistics/tx_packets")" "$(udp_errors "$ns")"
     done
   done
   printf '}'
