@@ -240,7 +240,7 @@ wait_for "recorder_matched '$out/bag.matched' /flexjoint/torque=$torque_publishe
   /flexjoint/reference /flexjoint/trajectory" "recorder matched the other side's publishers" controller trajectory recorder
 start_node plant "$ns_robot" "$xml_robot" "$(exe flexjoint_plant plant_node)" "${ros_args[@]}" "${node_params[@]}" \
   -p "flexjoint_plant:mode:=$mode" -p flexjoint_plant:wait_for_subscribers:=1 -p flexjoint_plant:start_delay_s:=1.0 \
-  -p flexjoint_plant:wait_for_recorder:=flexjoint_recorder \
+  -p flexjoint_plant:wait_for_recorder:=flexjoint_recorder -p flexjoint_plant:end_ack_timeout_s:=5.0 \
   -p "flexjoint_plant:fault.torque_delay_samples:=$delay" -p "flexjoint_plant:fault.drop_torque_probability:=$drop"
 log "plant ($mode, $duration s) in $ns_robot; controller in $ns_ctrl$([ "$rogue" = 1 ] && echo "; rogue in $ns_rogue")"
 set +e

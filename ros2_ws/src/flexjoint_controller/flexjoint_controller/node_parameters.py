@@ -91,6 +91,15 @@ PLANT_NODE = (
         "every topic the plant publishes before sample 0, so that its bag starts at sample 0; empty: none",
     ),
     ParamSpec(
+        "end_ack_timeout_s",
+        0.1,
+        "at the end, wait at most this long [s] for every subscriber to acknowledge the last samples (a "
+        "recorder behind by more loses the run's last samples; acknowledgements come with the writers' "
+        "heartbeat: every 3 s by default in Fast DDS, 0.1 s in scripts/two_hosts.sh's profile; it sets 5 s)",
+        lo=0.0,
+        hi=60.0,
+    ),
+    ParamSpec(
         "start_timeout_s",
         60.0,
         "give up (FAILED, exit status 1) if the start conditions do not hold within this time [s]",

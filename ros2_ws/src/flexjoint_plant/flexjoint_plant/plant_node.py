@@ -92,11 +92,6 @@ from flexjoint_plant.pairing import TorqueInput
 NODE_NAME = "flexjoint_plant"
 START_POLL_S = 0.01  # how often the start condition is checked
 SETTLE_TIMEOUT_S = 1.0  # longest wait for graph-visible endpoints to match, once the start condition holds
-RECORDER_ACK_TIMEOUT_S = 5.0  # the same with wait_for_recorder, whose bag is to get every sample: a recorder
-#                               behind by more than ACK_TIMEOUT_S (a loaded machine, UDP over a link: seen in
-#                               scripts/two_hosts.sh) lost the run's last samples when the plant left
-ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (Fast DDS acks on its
-#                      heartbeat, every few seconds: this only covers samples still being sent)
 PROGRESS_PARTS = 10  # progress lines per run
 MISSED_KEPT = 10_000  # missed_steps keeps the latest this many
 PENDING_TAKE_LIMIT = 100  # torque commands a timer callback takes at most from the subscription's queue
@@ -137,6 +132,7 @@ class PlantNode(Node):
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
         self._wait_for_recorder = p["wait_for_recorder"]
+        self._end_ack_timeout_s = p["end_ack_timeout_s"]
         self._start_timeout_s = p["start_timeout_s"]
         self._watchdog_s = p["watchdog_timeout_s"]
         self._drop_p = p["fault.drop_state_probability"]
@@ -476,8 +472,7 @@ class PlantNode(Node):
         except BackPressureTimeout as exc:  # the recorder is stuck: the run's end is in the log only
             self.get_logger().error(str(exc))
         for pub in (*self._sample_pubs, self._diag_pub):
-            pub.wait_for_all_acked(Duration(seconds=RECORDER_ACK_TIMEOUT_S if self._wait_for_recorder
-                                            else ACK_TIMEOUT_S))
+            pub.wait_for_all_acked(Duration(seconds=self._end_ack_timeout_s))
         self.get_logger().info(
             f"{'FAILED' if self.failure else 'done'}: {samples} samples, {self.misses} misses, "
             f"{self.ignored} ignored commands, {self._guard.refused} refused commands (not the paired "
