@@ -18,7 +18,8 @@
 #                                and exit (no root needed; for two real machines, README "Running on two machines")
 #
 # Addresses: 10.213.0.1 (robot side), 10.213.0.2 (controller side), 10.213.0.3 (rogue), private to these
-# namespaces (FLEXJOINT_SUBNET=10.213.0 changes the first three bytes). Each side gets its own Fast DDS profile
+# namespaces (FLEXJOINT_SUBNET=10.213.0 changes the first three bytes); ROS domain 232
+# (FLEXJOINT_TWO_HOSTS_DOMAIN_ID), not the caller's. Each side gets its own Fast DDS profile
 # (DIR/fastdds_<side>.xml): UDPv4 only on the link address (no shared memory: namespaces share /dev/shm, so SHM
 # would bypass the link), the other side as initial peer, ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET. The interface
 # counters of the veth ends and of each namespace's lo are written to DIR/summary.json; lo inside a namespace
@@ -88,8 +89,10 @@ tag="fj$$"  # unique per run; interface names stay below 16 characters
 ns_robot="$tag-robot" ns_ctrl="$tag-ctrl" ns_rogue="$tag-rogue"
 if_robot="${tag}r0" if_ctrl="${tag}c0" if_rogue="${tag}x0"
 ip_robot="$subnet.1" ip_ctrl="$subnet.2" ip_rogue="$subnet.3"
-# the namespaces are private networks: no other participant can be reached, whatever the domain id
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-232}"
+# the namespaces are private networks: no participant outside them can be reached, whatever the domain id.
+# Not the caller's ROS_DOMAIN_ID: one that nothing else on this machine uses (the ids leased for tests and demos
+# are 1..101), so that /dev/shm shows whether any participant of this run used shared memory
+export ROS_DOMAIN_ID="${FLEXJOINT_TWO_HOSTS_DOMAIN_ID:-232}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
 unset ROS_STATIC_PEERS
 
