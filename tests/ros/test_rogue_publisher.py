@@ -19,7 +19,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from flexjoint_controller import conversions, topics
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_plant
@@ -27,6 +26,7 @@ from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
 from flexjoint_plant.gid_subscription import GidSubscription
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import conversions, topics
 from flexjoint_tools.rogue_torque import RogueTorqueNode
 
 SCENARIO = "ideal"

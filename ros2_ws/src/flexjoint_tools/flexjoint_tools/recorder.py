@@ -18,7 +18,7 @@ TRANSIENT_LOCAL durability, for latched publishers), and ``use_sim_time``.
 Every topic is subscribed raw (the CDR bytes are written as received) with RELIABLE and KEEP_ALL history:
 DDS acknowledges a message to its publisher only once the subscription's queue has taken it, so a recorder
 that falls behind holds its publishers up (the project's publishers are KEEP_ALL and wait: back-pressure,
-see flexjoint_controller.publishing) instead of losing anything. Each callback also takes the messages
+see flexjoint_ros.publishing) instead of losing anything. Each callback also takes the messages
 already queued on its subscription (up to 1000), which lifts the recording rate from about 4,000 to over
 20,000 small messages/s on rclpy's SingleThreadedExecutor. A RELIABLE subscription does not match
 BEST_EFFORT publishers, nor a TRANSIENT_LOCAL one VOLATILE publishers (rclpy logs the incompatible QoS).

@@ -11,13 +11,13 @@ SIGTERM) it prints `rogue: sent N torque commands`.
 
 from __future__ import annotations
 
+import atexit
+
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from flexjoint_controller import conversions, spinning, topics
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_ros import conversions, node_main, topics
 
 NODE_NAME = "fj_rogue"
 DEFAULT_TORQUE_NM = 900.0
@@ -41,19 +41,14 @@ class RogueTorqueNode(Node):
         self.sent += 1
 
 
+def _build() -> RogueTorqueNode:
+    node = RogueTorqueNode()
+    atexit.register(lambda: print(f"rogue: sent {node.sent} torque commands", flush=True))
+    return node
+
+
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RogueTorqueNode()
-        spinning.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(f"rogue: sent {node.sent} torque commands", flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
+    node_main.main(NODE_NAME, _build, args)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from typing import Any
 
 from rclpy.node import Node
 
-from flexjoint_controller import topics
+from flexjoint_ros import topics
 
 __all__ = ["STALL_TIMEOUT_S", "BackPressurePublisher", "BackPressureTimeout"]
 

@@ -1,6 +1,7 @@
 """numpy <-> message conversions at the boundary of the flexjoint nodes.
 
-Pure functions, no node state: each `*_msg` function fills the message given as `out` (preallocated at
+Pure functions, no node state (what a message may hold is checked by flexjoint_core.supervision, on the
+arrays these return): each `*_msg` function fills the message given as `out` (preallocated at
 configure time; a new one if None) and returns it; each reader returns new float64 arrays. Times travel as
 integer nanoseconds: sample k has the stamp t_k = k h rounded to 1 ns (`sample_time_ns`), so that two
 messages of one sample carry identical stamps and can be paired by equality.
@@ -12,13 +13,11 @@ check; float64 all the way (no rounding).
 from __future__ import annotations
 
 import array
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -116,45 +115,6 @@ def flexjoint_state_arrays(
     return _np(msg.theta), _np(msg.theta_dot), _np(msg.psi), _np(msg.psi_dot), _np(msg.contact_force)
 
 
-class MessageRejected(ValueError):
-    """A message refused at the boundary; `reason` is the short key the node counts it under."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        self.reason = reason
-        super().__init__(detail)
-
-
-REASON_LENGTH = "wrong length"
-REASON_NON_FINITE = "non-finite"
-
-
-def check_flexjoint_state(msg: FlexJointState, n: int, m: int) -> None:
-    """Refuse a state with wrong lengths or non-finite values: MessageRejected (a ValueError naming the
-    field), reason REASON_LENGTH or REASON_NON_FINITE. contact_force and torque may be empty (not measured).
-    """
-    for name in ("theta", "theta_dot", "psi", "psi_dot"):
-        values = getattr(msg, name)
-        if len(values) != n or not all(math.isfinite(v) for v in values):
-            reason = REASON_LENGTH if len(values) != n else REASON_NON_FINITE
-            detail = f"FlexJointState.{name}: need {n} finite values, got {list(values)}"
-            raise MessageRejected(reason, detail)
-    force = msg.contact_force
-    if len(force) not in (0, m):
-        detail = f"FlexJointState.contact_force: need {m} values, got {list(force)}"
-        raise MessageRejected(REASON_LENGTH, detail)
-    if not all(math.isfinite(v) for v in force):
-        raise MessageRejected(
-            REASON_NON_FINITE, f"FlexJointState.contact_force: need {m} finite values, got {list(force)}"
-        )
-    torque = msg.torque
-    if len(torque) not in (0, n):
-        detail = f"FlexJointState.torque: need {n} values or none, got {list(torque)}"
-        raise MessageRejected(REASON_LENGTH, detail)
-    if not all(math.isfinite(v) for v in torque):
-        detail = f"FlexJointState.torque: need {n} finite values, got {list(torque)}"
-        raise MessageRejected(REASON_NON_FINITE, detail)
-
-
 def joint_state_msg(
     t_ns: int,
     theta: np.ndarray,
@@ -195,40 +155,26 @@ def normal_force(msg: WrenchStamped, normal: np.ndarray) -> np.ndarray:
     return np.array([float(normal[0]) * f.x + float(normal[1]) * f.y + float(normal[2]) * f.z])
 
 
-def check_wrench(msg: WrenchStamped) -> None:
-    """Refuse a contact wrench with a non-finite component (MessageRejected, reason REASON_NON_FINITE)."""
-    f, t = msg.wrench.force, msg.wrench.torque
-    values = (f.x, f.y, f.z, t.x, t.y, t.z)
-    if not all(math.isfinite(v) for v in values):
-        detail = f"WrenchStamped.wrench: need finite values, got {list(values)}"
-        raise MessageRejected(REASON_NON_FINITE, detail)
-
-
 # ---------------------------------------------------------------------------------------------- commands
-
-
-HOLDING_FRAME_ID = "holding"
-"""header.frame_id of a holding command: a TorqueCommand that answers no sample (the controller's watchdog
-sends T = -K (theta - psi) of the last state it saw). The plant holds it until the next answer; it does not
-advance on it."""
 
 
 def torque_command_msg(
     step: int, stamp: Time, torque: np.ndarray, out: TorqueCommand | None = None, *, holding: bool = False
 ) -> TorqueCommand:
-    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp); with holding=True a
-    holding command (header.frame_id HOLDING_FRAME_ID; step: the last sample the controller saw)."""
+    """TorqueCommand T_{k+1} [N m] answering sample `step` (stamp: that sample's stamp, mode MODE_ANSWER);
+    with holding=True a holding command (mode MODE_HOLD; step, stamp: the last sample the controller saw),
+    which answers no sample: the plant holds it until the next answer and does not advance on it."""
     out = TorqueCommand() if out is None else out
     out.header.stamp = stamp
-    out.header.frame_id = HOLDING_FRAME_ID if holding else ""
+    out.mode = TorqueCommand.MODE_HOLD if holding else TorqueCommand.MODE_ANSWER
     out.step = int(step)
     out.torque = _f64(torque)
     return out
 
 
 def is_holding_command(msg: TorqueCommand) -> bool:
-    """True for a holding command (see HOLDING_FRAME_ID), False for the answer to sample msg.step."""
-    return msg.header.frame_id == HOLDING_FRAME_ID
+    """True for a holding command (mode MODE_HOLD), False for the answer to sample msg.step."""
+    return msg.mode == TorqueCommand.MODE_HOLD
 
 
 def torque_array(msg: TorqueCommand, n: int) -> np.ndarray:
@@ -278,26 +224,6 @@ def reference_msg(
     out.y_desired_ddot = _f64(motion_derivatives[2])
     out.lambda_desired = _f64(force_derivatives[0])
     out.lambda_desired_dot = _f64(force_derivatives[1])
-    return out
-
-
-LEVEL_NAMES = {DiagnosticStatus.OK: "OK", DiagnosticStatus.WARN: "WARN", DiagnosticStatus.ERROR: "ERROR"}
-
-
-def diagnostics_msg(
-    stamp: Time, name: str, hardware_id: str, level: bytes, message: str, values: dict[str, Any]
-) -> DiagnosticArray:
-    """A DiagnosticArray with one DiagnosticStatus (level: DiagnosticStatus.OK, WARN or ERROR); values become
-    string key-values."""
-    status = DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
-    )
-    out = DiagnosticArray(status=[status])
-    out.header.stamp = stamp
     return out
 
 
