@@ -35,8 +35,8 @@ ALLOWED = {
                         "flexjoint_analysis", *NODE_PACKAGES},
     "flexjoint_tools": {"flexjoint_core", "flexjoint_ros", "flexjoint_msgs"},
     # the live view: ROS glue, the core's models, and the bags' message definitions and readers
-    "flexjoint_live": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs", "flexjoint_tools", "flexjoint_bag",
-                       "flexjoint_analysis"},
+    "flexjoint_live": {"flexjoint_ros", "flexjoint_core", "flexjoint_msgs", "flexjoint_tools",
+                       "flexjoint_bag", "flexjoint_analysis"},
 }
 # Python module -> the package.xml key that provides it (rosdep keys); ROS packages map to themselves
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
