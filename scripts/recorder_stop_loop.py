@@ -30,12 +30,12 @@ import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from flexjoint_tools.bag_reader import read_bag
-from flexjoint_tools.recorder import matched_file_path, ready_file_path
-from flexjoint_tools.ros_domain import lease_domains
+from flexjoint_bag.bag_reader import read_bag
+from flexjoint_bag.recorder import matched_file_path, ready_file_path
+from flexjoint_bag.ros_domain import lease_domains
 
 ROOT = Path(__file__).resolve().parents[1]
-RECORDER = ROOT / "ros2_ws" / "install" / "flexjoint_tools" / "lib" / "flexjoint_tools" / "recorder"
+RECORDER = ROOT / "ros2_ws" / "install" / "flexjoint_bag" / "lib" / "flexjoint_bag" / "recorder"
 TOPICS = ("/stop_loop/a", "/stop_loop/b", "/stop_loop/c")
 PERIOD_S = 0.002  # each topic every 2 ms
 

@@ -12,7 +12,7 @@
 #                                (realtime only; the kernel has no netem, so the plant emulates the link delay)
 #     --drop P                   fault injection: each torque answer is lost with probability P (seeded)
 #     --rogue                    a third namespace on the same link runs a rogue torque publisher
-#                                (python -m flexjoint_tools.rogue_torque, 900 N m on every sample)
+#                                (python -m flexjoint_bench.rogue_torque, 900 N m on every sample)
 #     --out DIR                  output folder (default results/two_hosts); DIR/bag, DIR/logs, DIR/summary.json
 #     --print-profile ADDRESS PEER...  print the Fast DDS profile of a machine with ADDRESS talking to PEER(s)
 #                                and exit (no root needed; for two real machines, README "Running on two machines")
@@ -225,7 +225,7 @@ topics='["/clock:rosgraph_msgs/msg/Clock","/flexjoint/state:flexjoint_msgs/msg/F
 topics=${topics//$'\n'/}
 before=$(counters)
 
-start_node recorder "$ns_robot" "$xml_robot" "$(exe flexjoint_tools recorder)" "${ros_args[@]}" \
+start_node recorder "$ns_robot" "$xml_robot" "$(exe flexjoint_bag recorder)" "${ros_args[@]}" \
   -p "output_dir:=$out/bag" -p "topics:=$topics" -p 'transient_local_topics:=["/flexjoint/trajectory"]' \
   -p "params_file:=$params" -p "scenario:=$scenario"
 wait_for "[ -f '$out/bag.ready' ]" "recorder ready" recorder
@@ -234,7 +234,7 @@ start_node controller "$ns_ctrl" "$xml_ctrl" "$(exe flexjoint_controller control
 wait_for "grep -q 'controller ready' '$out/logs/controller.log'" "controller received the trajectory" controller trajectory
 torque_publishers=1
 if [ "$rogue" = 1 ]; then
-  start_node rogue "$ns_rogue" "$xml_rogue" python -m flexjoint_tools.rogue_torque
+  start_node rogue "$ns_rogue" "$xml_rogue" python -m flexjoint_bench.rogue_torque
   torque_publishers=2  # the bag is to hold the rogue's commands too
 fi
 # the recorder (robot side) must have matched the other side's publishers across the link before sample 0;
@@ -260,7 +260,7 @@ after=$(counters)
 grep -E "done:|FAILED" "$out/logs/plant.log" | sed 's/^\[[A-Z]*\] \[[0-9.]*\] /  /' || true
 [ "$plant_status" = 0 ] || die "the plant exited with status $plant_status (logs in $out/logs)"
 
-python -m flexjoint_tools.two_hosts_check --bag "$out/bag" --plant-log "$out/logs/plant.log" \
+python -m flexjoint_analysis.two_hosts_check --bag "$out/bag" --plant-log "$out/logs/plant.log" \
   --scenario "$scenario" --duration "$duration" --mode "$mode" ${h:+--h "$h"} \
   $([ "$rogue" = 1 ] && echo "--rogue-log $out/logs/rogue.log") \
   --counters-before "$before" --counters-after "$after" --domain "$ROS_DOMAIN_ID" \

@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from flexjoint_bench.rogue_torque import RogueTorqueNode
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_plant
@@ -27,7 +28,6 @@ from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
 from flexjoint_plant.gid_subscription import GidSubscription
 from flexjoint_plant.plant_node import PlantNode
 from flexjoint_ros import conversions, topics
-from flexjoint_tools.rogue_torque import RogueTorqueNode
 
 SCENARIO = "ideal"
 DURATION_S = 0.3

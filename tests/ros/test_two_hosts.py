@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexjoint_bag.bag_reader import read_bag
 from flexjoint_core.simulation import simulate
-from flexjoint_tools.bag_reader import read_bag
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "two_hosts.sh"

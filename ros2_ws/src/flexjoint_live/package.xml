@@ -11,7 +11,8 @@
   <exec_depend>flexjoint_msgs</exec_depend>
   <exec_depend>flexjoint_core</exec_depend>
   <exec_depend>flexjoint_ros</exec_depend>
-  <exec_depend>flexjoint_tools</exec_depend>
+  <exec_depend>flexjoint_bag</exec_depend>
+  <exec_depend>flexjoint_analysis</exec_depend>
   <!-- foxglove-sdk has no rosdep key: it comes from pip (requirements/python.txt). -->
 
   <export>

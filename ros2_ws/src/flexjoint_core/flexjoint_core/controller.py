@@ -18,8 +18,7 @@ theta'_{k+1}, t_{k+1}, which is why step 5 iterates.
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
 
 import eigenpy
@@ -30,7 +29,7 @@ from .contact import contact_force
 from .exceptions import ConfigError, ConvergenceError
 from .gains import Gains
 from .robot_model import RobotModel
-from .surfaces import ConstraintModel, MapTerms, TaskModel
+from .surfaces import AffinePointMap, ConstraintModel, MapTerms, TaskModel
 from .trajectory import HybridTrajectory
 
 
@@ -117,8 +116,7 @@ class StepResult:
     iterations: int
     residual: float  # last |theta'^(i+1) - theta'^(i)| [rad/s]
     saturated: bool = False
-    compute_time_s: float = 0.0
-    timings_s: dict[str, float] = field(default_factory=dict)
+    compute_time_s: float = 0.0  # wall time of the step [s], filled by the caller that times it (not step())
 
 
 def check_setup(
@@ -196,8 +194,10 @@ class ImplicitInverseDynamicsController:
         self._z_rows = np.zeros(n)  # [0; z_{k+1}]
         self._lu = eigenpy.PartialPivLU(np.eye(n))  # small dense solves: ~10x cheaper than numpy.linalg.solve
         # surfaces affine in the end point (planes): R = W J and R' = W J' per iterate, W fixed
-        self._W = None
-        if hasattr(constraint, "affine") and hasattr(task, "affine"):
+        self._W: np.ndarray | None = None
+        self._affine_maps: tuple[AffinePointMap, AffinePointMap] | None = None
+        if isinstance(constraint, AffinePointMap) and isinstance(task, AffinePointMap):
+            self._affine_maps = (constraint, task)
             self._W = np.ascontiguousarray(np.vstack([constraint.affine(0.0)[0], task.affine(0.0)[0]]))
         self._yd = np.zeros((5, n - m))
         self._ld = np.zeros((4, m))  # rows lambda, lambda', lambda'' and an unused zero row (4 rows in)
@@ -217,10 +217,11 @@ class ImplicitInverseDynamicsController:
     # ------------------------------------------------------------------ helpers
     def _evaluate_maps(self, theta: np.ndarray, theta_dot: np.ndarray, t_s: float) -> None:
         """g, E, G, E', G' and y, P, H, P', H' at (theta, theta_dot, t) into the stacked buffers."""
-        if self._W is not None:
-            x = self._evaluate_rows(theta, theta_dot, t_s)
+        W = self._W
+        if W is not None:
+            x = self._affine_rows(W, theta, theta_dot)
             self._affine_rates(t_s)
-            np.dot(self._W, x, out=self._value)
+            np.dot(W, x, out=self._value)
             self._value += self._c0
             return
         kin = self.model.point_kinematics(theta, theta_dot)
@@ -234,7 +235,11 @@ class ImplicitInverseDynamicsController:
         W = self._W
         if W is None:
             self._evaluate_maps(theta, theta_dot, t_s)
-            return None
+        else:
+            self._affine_rows(W, theta, theta_dot)
+
+    def _affine_rows(self, W: np.ndarray, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """R = W J and R' = W J' of affine maps; returns the end point x."""
         x, J, J_dot = self.model.point_jacobians(theta, theta_dot)
         np.dot(W, J, out=self._R)
         np.dot(W, J_dot, out=self._R_dot)
@@ -243,11 +248,13 @@ class ImplicitInverseDynamicsController:
     def _affine_rates(self, t_s: float) -> None:
         """c(t), c'(t), c''(t) of the affine maps: value offsets, G and H, G' and H'."""
         m = self.m
-        _, c0, c_dot, c_ddot = self.constraint.affine(t_s)
+        maps = self._affine_maps
+        assert maps is not None  # called on the affine path only
+        _, c0, c_dot, c_ddot = maps[0].affine(t_s)
         self._c0[:m] = c0
         self._rate[:m] = c_dot
         self._rate_dot[:m] = c_ddot
-        _, c0, c_dot, c_ddot = self.task.affine(t_s)
+        _, c0, c_dot, c_ddot = maps[1].affine(t_s)
         self._c0[m:] = c0
         self._rate[m:] = c_dot
         self._rate_dot[m:] = c_ddot
@@ -310,7 +317,6 @@ class ImplicitInverseDynamicsController:
         """
         if not self._reset_done:
             raise RuntimeError("reset() must be called before step()")
-        wall0 = time.perf_counter()
         cfg, model = self.config, self.model
         h, m = cfg.h_s, self.m
         src = cfg.force_source
@@ -329,7 +335,6 @@ class ImplicitInverseDynamicsController:
         y_dot_k = y.jac @ theta_dot + y.rate
         M = model.mass_matrix(theta)
         Q = model.nonlinear_effects(theta, theta_dot)
-        t1 = time.perf_counter()
 
         # 2. consistent rotor positions, eqs (24)-(26), with the previous commands z_k, Gamma_k
         z_k = self._z_gen.u
@@ -354,7 +359,6 @@ class ImplicitInverseDynamicsController:
                 # cancel theta's digits and leave |K| ulp(theta) ~ 1e-12 N m of noise in lambda_k)
                 f = -(Q + spring_damping - link_force)
             lam_k = contact_force(M, g.jac, f, bias_g)
-        t2 = time.perf_counter()
 
         # 4. command generators, eqs (21), (23)
         yd = self.trajectory.motion_derivatives(t_s, out=self._yd)
@@ -368,7 +372,6 @@ class ImplicitInverseDynamicsController:
         lam_rate = ld[1] if self._lam_prev is None else (lam_k - self._lam_prev) / h
         self._lam_prev = lam_k
         gamma_next = self._g_gen.step(t_s, ld, e_f, ld[1] - lam_rate).copy()
-        t3 = time.perf_counter()
 
         # 5. functional iteration of eq (29) for theta'_{k+1}
         t_next = t_s + h
@@ -402,7 +405,6 @@ class ImplicitInverseDynamicsController:
             )
         self.iteration_counts[iterations] = self.iteration_counts.get(iterations, 0) + 1
         self._increment_prev = v - theta_dot
-        t4 = time.perf_counter()
 
         # 6. rotor rates, eq (27), with M, Q at theta_k + h theta'_{k+1}
         theta_next = theta + h * v
@@ -424,7 +426,6 @@ class ImplicitInverseDynamicsController:
             clipped = np.clip(torque, -self._limit, self._limit)
             saturated = bool(np.any(clipped != torque))
             torque = clipped
-        t5 = time.perf_counter()
         return StepResult(
             torque=torque,
             y=y_k,
@@ -440,12 +441,4 @@ class ImplicitInverseDynamicsController:
             iterations=iterations,
             residual=residual,
             saturated=saturated,
-            compute_time_s=t5 - wall0,
-            timings_s={
-                "dynamics": t1 - wall0,
-                "consistency_and_force": t2 - t1,
-                "command_generators": t3 - t2,
-                "iteration": t4 - t3,
-                "rotor_and_torque": t5 - t4,
-            },
         )

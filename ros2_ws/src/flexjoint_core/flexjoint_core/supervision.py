@@ -27,6 +27,7 @@ Each call returns an `Outcome`: at most one torque command, the diagnostic repor
 from __future__ import annotations
 
 import math
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -305,9 +306,11 @@ class LoopSupervisor:
             try:
                 if self._reset_reason is not None:
                     restarted = self._restart(state, lam, out)
+                wall0 = time.perf_counter()  # the step is timed here, outside it (ControllerState.compute_time)
                 result = self.controller.step(
                     k, k * self._h, state.theta, state.theta_dot, state.psi, state.psi_dot, lam
                 )
+                result.compute_time_s = time.perf_counter() - wall0
                 if not np.all(np.isfinite(result.torque)):
                     raise ValueError(f"non-finite torque {result.torque.tolist()} at step {k}")
             except (ConvergenceError, ValueError, ConfigError) as exc:

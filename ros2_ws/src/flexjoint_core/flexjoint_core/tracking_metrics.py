@@ -58,7 +58,7 @@ def _rows_max(error: np.ndarray, rows: np.ndarray) -> np.ndarray:
 
 
 def tracking_summary(result, window_start_s: float) -> TrackingSummary:
-    """The figures of a simulation.SimulationResult over t >= window_start_s."""
+    """The figures of a run_result.RunResult over t >= window_start_s."""
     kinds = np.array(result.meta["task_rows"])
     window = result.t >= window_start_s - 1e-12
     error = result.y_desired - result.y

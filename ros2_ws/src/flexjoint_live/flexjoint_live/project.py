@@ -1,9 +1,9 @@
 """What flexjoint_live takes from the rest of the project, in one place (re-pointed here after a refactor).
 
 The topics the live view forwards, with their message types (the names are flexjoint_ros.topics'), the
-``ros2msg`` schema text of a type (flexjoint_tools.msg_definitions, byte for byte what the bags hold), a
-recorded run's arrays (flexjoint_tools.run_data, for the README's picture), raw bag reading
-(flexjoint_tools.bag_reader), ROS domain leases (flexjoint_tools.ros_domain), the
+``ros2msg`` schema text of a type (flexjoint_bag.msg_definitions, byte for byte what the bags hold), a
+recorded run's arrays (flexjoint_analysis.run_data, for the README's picture), raw bag reading
+(flexjoint_bag.bag_reader), ROS domain leases (flexjoint_bag.ros_domain), the
 message conversions and the node-parameter helpers of the nodes, and the core's builders.
 """
 
@@ -14,6 +14,10 @@ from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from flexjoint_analysis.run_data import load_run
+from flexjoint_bag.bag_reader import bag_files, iter_raw_messages
+from flexjoint_bag.msg_definitions import full_message_definition
+from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_msgs.msg import (
     ControllerState,
     FlexJointState,
@@ -25,10 +29,6 @@ from flexjoint_ros import topics
 from flexjoint_ros.conversions import stamp_ns, trajectory_from_msg
 from flexjoint_ros.node_main import exit_on_config_error, spin
 from flexjoint_ros.parameters import declare_and_validate
-from flexjoint_tools.bag_reader import bag_files, iter_raw_messages
-from flexjoint_tools.msg_definitions import full_message_definition
-from flexjoint_tools.ros_domain import lease_domains
-from flexjoint_tools.run_data import load_run
 
 __all__ = [
     "FORWARDED_TOPICS",

@@ -2,7 +2,7 @@
 
     python -m flexjoint_live.run_live [--scenario ideal] [--pace 1.0] [--port 8765] [--wait-for-viewer-s 30]
 
-1. leases a ROS domain (flexjoint_tools.ros_domain; FLEXJOINT_DOMAIN_BASE forces one) and starts the live node
+1. leases a ROS domain (flexjoint_bag.ros_domain; FLEXJOINT_DOMAIN_BASE forces one) and starts the live node
    (flexjoint_live.live_node) with the scenario's parameter file on it;
 2. prints the URL to open in Foxglove, and waits up to --wait-for-viewer-s for a client to subscribe, so a
    viewer sees the run from sample 0;
