@@ -23,13 +23,13 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
-from flexjoint_bag.bag_reader import bag_files, iter_raw_messages, read_bag
-from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_live.layout import PLOTS
 from flexjoint_live.live_node import SCENE_TOPIC
 from flexjoint_live.project import FORWARDED_TOPICS
 from flexjoint_live.subprotocol_front import LEGACY_SUBPROTOCOL
 from flexjoint_msgs.msg import FlexJointState
+from flexjoint_bag.bag_reader import bag_files, iter_raw_messages, read_bag
+from flexjoint_bag.ros_domain import lease_domains
 
 ROOT = Path(__file__).resolve().parents[2]
 STATE = "/flexjoint/state"

@@ -23,12 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from flexjoint_bench.bench_core import Recording, chain_controller, replay_controller, run_chain
-from flexjoint_bench.bench_stats import loglog_fit, summarize_us
 from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
 from flexjoint_core.compiled import CompiledController
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
+from flexjoint_bench.bench_core import Recording, chain_controller, replay_controller, run_chain
+from flexjoint_bench.bench_stats import loglog_fit, summarize_us
 
 GOALS_US = {"controller_step_median": 15.0, "controller_step_p99": 60.0, "plant_step_median": 30.0}
 

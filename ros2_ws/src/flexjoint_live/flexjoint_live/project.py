@@ -14,10 +14,10 @@ from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from flexjoint_analysis.run_data import load_run
-from flexjoint_bag.bag_reader import bag_files, iter_raw_messages
-from flexjoint_bag.msg_definitions import full_message_definition
-from flexjoint_bag.ros_domain import lease_domains
+from flexjoint_ros import topics
+from flexjoint_ros.conversions import stamp_ns, trajectory_from_msg
+from flexjoint_ros.node_main import exit_on_config_error, spin
+from flexjoint_ros.parameters import declare_and_validate
 from flexjoint_msgs.msg import (
     ControllerState,
     FlexJointState,
@@ -25,10 +25,10 @@ from flexjoint_msgs.msg import (
     HybridTrajectory,
     TorqueCommand,
 )
-from flexjoint_ros import topics
-from flexjoint_ros.conversions import stamp_ns, trajectory_from_msg
-from flexjoint_ros.node_main import exit_on_config_error, spin
-from flexjoint_ros.parameters import declare_and_validate
+from flexjoint_bag.bag_reader import bag_files, iter_raw_messages
+from flexjoint_bag.msg_definitions import full_message_definition
+from flexjoint_bag.ros_domain import lease_domains
+from flexjoint_analysis.run_data import load_run
 
 __all__ = [
     "FORWARDED_TOPICS",
