@@ -59,12 +59,18 @@ needs_netns = pytest.mark.skipif(_REASON is not None, reason=_REASON or "")
 
 
 def _run(out: Path, *args: str) -> tuple[dict, str]:
-    proc = subprocess.run(["bash", str(SCRIPT), "--out", str(out), *args], capture_output=True, text=True,
-                          timeout=240)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    tag = re.search(r"link: (fj\d+)-robot", proc.stdout)[1]
+    proc = subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=240)
+    except subprocess.TimeoutExpired:  # SIGTERM, not SIGKILL: the trap stops the nodes, deletes the links
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=60)
+        pytest.fail(f"two_hosts.sh took more than 240 s:\n{stdout[-3000:]}{stderr[-3000:]}")
+    assert proc.returncode == 0, stdout[-3000:] + stderr[-3000:]
+    tag = re.search(r"link: (fj\d+)-robot", stdout)[1]
     assert tag not in subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
-    return json.loads((out / "summary.json").read_text()), proc.stdout
+    return json.loads((out / "summary.json").read_text()), stdout
 
 
 def _reference():
@@ -156,9 +162,13 @@ def test_two_hosts_namespaces_removed_when_stopped_mid_run(tmp_path):
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=60) == 143
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        if proc.poll() is None:  # SIGTERM first: the script's trap cleans up; SIGKILL would leave the links
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
     assert tag not in subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
     started = [line.split() for line in (out / "logs" / "pids").read_text().splitlines()]
     assert {role for _, role in started} >= {"recorder", "controller", "trajectory", "plant"}
