@@ -10,6 +10,7 @@
   <exec_depend>flexjoint_core</exec_depend>
   <exec_depend>flexjoint_bag</exec_depend>
   <exec_depend>flexjoint_msgs</exec_depend>
+  <exec_depend>flexjoint_ros</exec_depend>
   <exec_depend>flexjoint_controller</exec_depend>
   <exec_depend>flexjoint_plant</exec_depend>
   <exec_depend>rclpy</exec_depend>
