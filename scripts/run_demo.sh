@@ -264,7 +264,7 @@ for scenario in "${scenarios[@]}"; do
   if [ -z "$samples" ]; then
     bad+=("plant: no 'done:' line")
   elif ! python -m flexjoint_bag.bag_check "$out/bag" --samples "$samples" \
-      --per-sample "${per_sample_topics[@]}" --once /flexjoint/trajectory; then
+      --per-sample "${per_sample_topics[@]}" --once /flexjoint/trajectory --may-exceed /flexjoint/torque; then
     bad+=("bag incomplete")
   fi
   if [ ${#bad[@]} -gt 0 ]; then

@@ -18,6 +18,9 @@ def test_complete_bag_passes_and_short_or_missing_topic_is_named(tmp_path):
     assert bag_problems(bag, samples, PER_SAMPLE) == []
     problems = bag_problems(bag, samples + 1, PER_SAMPLE[:1])  # one sample more than recorded
     assert problems == [f"/flexjoint/state: {samples} messages, expected {samples + 1} (one per sample)"]
+    # more messages than samples: a problem, unless the topic may carry more (holding commands, others)
+    assert bag_problems(bag, samples - 1, ["/flexjoint/torque"]) != []
+    assert bag_problems(bag, samples - 1, ["/flexjoint/torque"], may_exceed=["/flexjoint/torque"]) == []
     simulate_to_bag("ideal", tmp_path / "short", duration_s=0.02, topics=PER_SAMPLE[:3])
     short = tmp_path / "short" / "ideal" / "bag"
     assert bag_problems(short, samples, PER_SAMPLE) == [

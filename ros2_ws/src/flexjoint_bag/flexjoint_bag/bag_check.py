@@ -20,15 +20,20 @@ __all__ = ["bag_problems", "main"]
 
 
 def bag_problems(
-    bag_dir: Path | str, samples: int, per_sample: Sequence[str], once: Sequence[str] = ()
+    bag_dir: Path | str,
+    samples: int,
+    per_sample: Sequence[str],
+    once: Sequence[str] = (),
+    may_exceed: Sequence[str] = (),
 ) -> list[str]:
-    """What is wrong with the bag: per-sample topics without exactly `samples` messages, `once` topics without
-    exactly one. Empty if complete."""
+    """What is wrong with the bag: per-sample topics without exactly `samples` messages (at least `samples`
+    for those in `may_exceed`, e.g. /flexjoint/torque, which also carries holding commands and whatever
+    another publisher sends), `once` topics without exactly one. Empty if complete."""
     counts = topic_counts(bag_dir)
     problems = []
     for topic in per_sample:
         got = counts.get(topic, 0)
-        if got != samples:
+        if got < samples or (got > samples and topic not in may_exceed):
             problems.append(f"{topic}: {got} messages, expected {samples} (one per sample)")
     for topic in once:
         got = counts.get(topic, 0)
@@ -43,9 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, required=True, help="samples the plant published")
     ap.add_argument("--per-sample", nargs="+", default=[], metavar="TOPIC")
     ap.add_argument("--once", nargs="*", default=[], metavar="TOPIC")
+    ap.add_argument("--may-exceed", nargs="*", default=[], metavar="TOPIC",
+                    help="per-sample topics that may hold more messages than samples (not fewer)")
     args = ap.parse_args(argv)
     try:
-        problems = bag_problems(args.bag, args.samples, args.per_sample, args.once)
+        problems = bag_problems(args.bag, args.samples, args.per_sample, args.once, args.may_exceed)
     except Exception as exc:  # noqa: BLE001 - an unreadable bag is a failed check, with its reason
         problems = [f"cannot read the bag: {exc}"]
     for problem in problems:
