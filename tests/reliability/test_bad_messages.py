@@ -424,11 +424,14 @@ def test_diverged_plant_exits_1_with_failed(ros, helpers):
     ...`, publishes ERROR 'FAILED: ...' on /diagnostics and exits 1."""
     import subprocess
 
+    probe = ros.probe()  # the plant's controller here (pairing.controller_node)
+    # no actuator limit (inf): the drive would clip 1e300 N m to its limit, and nothing would diverge
     cmd = [helpers.executable("flexjoint_plant", "plant_node"), *helpers.params_file_args(),
-           "-p", "duration_s:=0.05", "-p", "timeout_s:=30.0", "-p", "wait_for_subscribers:=1"]
+           "-p", "duration_s:=0.05", "-p", "timeout_s:=30.0", "-p", "wait_for_subscribers:=1",
+           "-p", f"pairing.controller_node:={probe.get_fully_qualified_name()}",
+           "-p", "actuator.torque_limit_nm:=[.inf]"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        probe = ros.probe()
         pub = probe.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
         states, diag = {}, []
         probe.create_subscription(FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m),

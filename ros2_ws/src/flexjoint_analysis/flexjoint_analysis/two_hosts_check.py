@@ -17,6 +17,7 @@ import json
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,8 @@ def check(args: argparse.Namespace) -> tuple[dict, list[str]]:
         states = [m for _, m in bag.get("/flexjoint/state", [])]
         cs = [m for _, m in bag.get("/flexjoint/controller_state", [])]
         torques = [m for _, m in bag.get("/flexjoint/torque", [])]
-        rogue, controller = [], []
+        rogue: list[Any] = []
+        controller: list[Any] = []
         for t in torques:  # the rogue's are ROGUE_TORQUE_NM on every joint, the controller's never are
             (rogue if list(t.torque) == [ROGUE_TORQUE_NM] * len(t.torque) else controller).append(t)
         controller.sort(key=lambda t: t.step)
@@ -83,8 +85,8 @@ def check(args: argparse.Namespace) -> tuple[dict, list[str]]:
             "lambda_used": ([c.lambda_used for c in cs], ref.lambda_used),
         }
         differing = {}
-        for name, (got, want) in compared.items():
-            got = np.array(got, dtype=float)
+        for name, (rows, want) in compared.items():
+            got = np.array(rows, dtype=float)
             if got.shape != want.shape:
                 failures.append(f"{name}: shape {got.shape}, simulate() {want.shape}")
             elif not np.array_equal(got, want):
