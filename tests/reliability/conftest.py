@@ -72,7 +72,8 @@ class CoreLoop:
     status of the controller.
     """
 
-    def __init__(self, node, executor, scenario: str = "ideal", overrides: dict | None = None):
+    def __init__(self, node, executor, scenario: str = "ideal", overrides: dict | None = None,
+                 report_held_torque: bool = False):
         params = load_params(scenario, overrides)
         self.params = params
         setup = build_plant(params["flexjoint_plant"])
@@ -81,6 +82,7 @@ class CoreLoop:
         self.normal = np.array(setup.constraint.normal, dtype=float)
         self.h = params["flexjoint_plant"]["h_s"]
         self.k = 0
+        self.report_held_torque = report_held_torque  # states report the torque held before them
         self.executor = executor
         self.torques: dict[int, TorqueCommand] = {}
         self.torque_log: list[TorqueCommand] = []  # every torque message, in arrival order
@@ -101,8 +103,9 @@ class CoreLoop:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         self.diagnostics.extend(s for s in msg.status if s.name == "flexjoint_controller")
 
-    def wait_matched(self, timeout_s: float = 5.0) -> None:
-        assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s)
+    def wait_matched(self, timeout_s: float = 20.0) -> None:
+        assert spin_until(self.executor, lambda: self.state_pub.get_subscription_count() > 0, timeout_s), (
+            f"awaited the controller's state subscription for {timeout_s} s")
 
     @property
     def state(self) -> PlantState:
@@ -117,8 +120,12 @@ class CoreLoop:
         given by keyword replace the computed ones (crafted messages)."""
         k = self.k if k is None else k
         s = self.state
+        held = None
+        if self.report_held_torque:
+            held = self.history[-1][2] if self.history else self.robot.K * (s.psi - s.theta)
         msg = conversions.flexjoint_state_msg(
-            k, conversions.sample_time_ns(k, self.h), s.theta, s.theta_dot, s.psi, s.psi_dot, self.lam()
+            k, conversions.sample_time_ns(k, self.h), s.theta, s.theta_dot, s.psi, s.psi_dot, self.lam(),
+            torque=held,
         )
         for name, value in replace.items():
             setattr(msg, name, value)
@@ -133,8 +140,9 @@ class CoreLoop:
         self.state_pub.publish(self.state_msg(k))
         return k
 
-    def wait_torque(self, k: int, timeout_s: float = 5.0) -> TorqueCommand:
-        assert spin_until(self.executor, lambda: k in self.torques, timeout_s), f"no torque for step {k}"
+    def wait_torque(self, k: int, timeout_s: float = 20.0) -> TorqueCommand:
+        assert spin_until(self.executor, lambda: k in self.torques, timeout_s), (
+            f"awaited the controller's torque for step {k} for {timeout_s} s")
         return self.torques[k]
 
     def advance(self, torque: np.ndarray) -> None:

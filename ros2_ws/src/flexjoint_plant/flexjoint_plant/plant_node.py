@@ -45,8 +45,24 @@ Faults (docs/reliability.md):
 - Fault injection (a test/demo aid, off by default): fault.drop_state_probability drops that share of the
   /flexjoint/state messages (seeded by fault.seed; the sample's other topics are published); `dropped_steps`
   lists them. In lockstep a dropped state costs one timeout_s miss.
+- Fault injection on the torque path (off by default; the kernel here has no netem):
+  fault.drop_torque_probability loses that share of the accepted answers (seeded by fault.seed), and in
+  realtime fault.torque_delay_samples applies each answer that many ticks after it arrived
+  (flexjoint_core.torque_path). The done line reports the loop latency: state k published -> its answer
+  applied (median, p99, max).
+Pairing (docs/reliability.md, "Only the paired controller drives the plant"; flexjoint_core.command_guard):
+torque commands are taken with the sending publisher's GID (gid_subscription: rclpy 7.1 does not expose it)
+and applied only from the one publisher the plant bound to: the first it accepts whose node the ROS graph
+names `pairing.controller_node`. Any other publisher's commands (answers and holding commands) are refused,
+counted per sender, logged and reported as ERROR on /diagnostics (at a sender's first refusal, then at most
+every 0.5 s) and in the done line. Re-binding, to another publisher of that node only: once the bound one has
+left the graph or has been silent for watchdog_timeout_s (a controller restart). Sample 0 is published only
+once the graph names a publisher of pairing.controller_node (when wait_for_subscribers >= 1).
+Actuator limit: actuator.torque_limit_nm (one value or one per joint, default 600 N m; the paper's example
+peaks at 293 N m): a command beyond it is clipped to it, as a drive's current limit does, and counted.
 /diagnostics (name flexjoint_plant): at the first sample, on every level change, and at the end, with the
-counts (misses, ignored commands, holding commands, dropped states, watchdog trips).
+counts (misses, ignored and refused commands, holding commands, dropped states and torques, watchdog trips,
+torque-limited commands, the paired publisher; at the end the latency).
 """
 
 from __future__ import annotations
@@ -61,6 +77,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -68,8 +85,11 @@ from sensor_msgs.msg import JointState
 
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
+from flexjoint_core.command_guard import Verdict
 from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
+from flexjoint_plant.pairing import TorqueInput
 from flexjoint_plant.plant_parameters import PLANT_NODE
 from flexjoint_ros import conversions, diagnostics, node_main, topics
 from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
@@ -78,8 +98,6 @@ from flexjoint_ros.publishing import BackPressurePublisher, BackPressureTimeout
 NODE_NAME = "flexjoint_plant"
 START_POLL_S = 0.01  # how often the start condition is checked
 SETTLE_TIMEOUT_S = 1.0  # longest wait for graph-visible endpoints to match, once the start condition holds
-ACK_TIMEOUT_S = 0.1  # at the end: wait at most this long for acknowledgements (Fast DDS acks on its
-#                      heartbeat, every few seconds: this only covers samples still being sent)
 PROGRESS_PARTS = 10  # progress lines per run
 MISSED_KEPT = 10_000  # missed_steps keeps the latest this many
 PENDING_TAKE_LIMIT = 100  # torque commands a timer callback takes at most from the subscription's queue
@@ -120,6 +138,7 @@ class PlantNode(Node):
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
         self._wait_for_recorder = p["wait_for_recorder"]
+        self._end_ack_timeout_s = p["end_ack_timeout_s"]
         self._start_timeout_s = p["start_timeout_s"]
         self._watchdog_s = p["watchdog_timeout_s"]
         self._pace = p["lockstep_pace"]
@@ -146,9 +165,19 @@ class PlantNode(Node):
         self._wrench_pub = recorded(self, WrenchStamped, topics.CONTACT_WRENCH)
         self._joint_pub = recorded(self, JointState, topics.JOINT_STATES)
         self._state_pub = recorded(self, FlexJointState, topics.STATE)
-        self._torque_sub = self.create_subscription(
-            TorqueCommand, topics.TORQUE, self._on_torque, topics.LOOP_QOS
+        # torque commands with the sending publisher's GID; applied only from the paired controller (pairing)
+        self._torque_fault = TorquePathFault(
+            p["fault.torque_delay_samples"], p["fault.drop_torque_probability"], (p["fault.seed"], 1),
+            lockstep=self._lockstep,
         )
+        self._latency = LoopLatency(self.steps)
+        self._torque_in = TorqueInput(
+            self, TorqueCommand, topics.TORQUE, topics.LOOP_QOS, on_command=self._on_torque,
+            controller_node=p["pairing.controller_node"], rebind_silence_s=self._watchdog_s,
+            limit_nm=p["actuator.torque_limit_nm"], n=self._n, report=self._diagnose,
+        )
+        self._guard, self._limit = self._torque_in.guard, self._torque_in.limit
+        self._torque_sub = self._torque_in.subscription
         self._diag_pub = recorded(self, DiagnosticArray, topics.DIAGNOSTICS)
         self._sample_pubs = (self._clock_pub, self._wrench_pub, self._joint_pub, self._state_pub)
 
@@ -235,6 +264,8 @@ class PlantNode(Node):
             return f"{self._torque_sub.get_publisher_count()} of {self._wait_for} torque publishers matched"
         if self._state_pub.get_subscription_count() < self._wait_for:
             return f"{self._state_pub.get_subscription_count()} of {self._wait_for} state subscribers matched"
+        if self._wait_for and not self._torque_in.controller_in_graph():  # so that its first answer counts
+            return f"no torque publisher of {self._guard.controller_node} (pairing.controller_node) in graph"
         recorder = self._wait_for_recorder
         if recorder:
             for pub in (*self._sample_pubs, self._diag_pub):
@@ -280,6 +311,7 @@ class PlantNode(Node):
             k, t_ns, s.theta, s.theta_dot, s.psi, s.psi_dot, lam, self._state_msg, torque=self._held_torque
         )
         self._diag_msg_stamp = state_msg.header.stamp
+        self._latency.published(k, time.monotonic())
         if self._drop_rng is not None and self._drop_rng.random() < self._drop_p:
             self.dropped_steps.append(k)  # fault injection: this state is lost
         else:
@@ -324,9 +356,10 @@ class PlantNode(Node):
             if delay_s > 0.0:
                 time.sleep(delay_s)  # at most h / pace: the executor's other callbacks wait that long
 
-    def _on_torque(self, msg: TorqueCommand) -> None:
+    def _on_torque(self, msg: TorqueCommand, publisher_id: bytes, verdict: Verdict) -> None:
+        """A command the pairing admits (TorqueInput: anyone else's are refused, counted, reported)."""
         if conversions.is_holding_command(msg):
-            self._on_holding_command(msg)
+            self._on_holding_command(msg, publisher_id, verdict)
             return
         # lockstep: only the answer to the current sample; realtime: the latest answer, late or not
         wanted = msg.step == self.k if self._lockstep else self._answered_step < msg.step <= self.k
@@ -339,20 +372,27 @@ class PlantNode(Node):
             self.ignored += 1
             self.get_logger().warning(f"ignored torque command: {exc}", throttle_duration_sec=1.0)
             return
+        if self._torque_fault.drop():  # fault injection: lost on the way
+            return
+        torque = self._torque_in.accept(publisher_id, verdict, torque)
         self._last_answer_s = time.monotonic()
         if self.watchdog_tripped:
             self.watchdog_tripped = False
             self.get_logger().info(f"torques are back (answer to sample {msg.step})")
             self._diagnose(DiagnosticStatus.OK, "running: torques are back")
         if self._lockstep:
+            self._latency.applied(msg.step, self._last_answer_s)
             self._advance(torque)
             if self._running:
                 self._timeout_timer.reset()
+        elif self._torque_fault.delay_samples:
+            self._torque_fault.delay(self.k, msg.step, torque)  # fault injection: applied at a later tick
         else:
             self._held_torque = torque
             self._answered_step = msg.step
+            self._latency.applied(msg.step, self._last_answer_s)
 
-    def _on_holding_command(self, msg: TorqueCommand) -> None:
+    def _on_holding_command(self, msg: TorqueCommand, publisher_id: bytes, verdict: Verdict) -> None:
         """The controller's watchdog: hold this torque until the next answer (no sample is answered)."""
         try:
             torque = conversions.torque_array(msg, self._n)
@@ -363,7 +403,7 @@ class PlantNode(Node):
         if not self._running:
             self.ignored += 1
             return
-        self._held_torque = torque
+        self._held_torque = self._torque_in.accept(publisher_id, verdict, torque)
         self.holding_commands += 1
         self.get_logger().warning(
             f"holding command from the controller (its last sample {msg.step}) while at sample {self.k}: "
@@ -387,16 +427,10 @@ class PlantNode(Node):
     def _take_pending_torques(self) -> None:
         """Handle the torque commands already received but not yet delivered: after a pause of the process the
         executor runs a ready timer before ready subscriptions, and an answer that did arrive in time would
-        count as a miss. Uses the subscription handle's take_message (what the executor calls)."""
-        sub = self._torque_sub
+        count as a miss. Takes them like the executor does (TorqueInput: with the publisher's GID, paired)."""
         try:
-            with sub.handle:
-                for _ in range(PENDING_TAKE_LIMIT):
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if taken is None:
-                        return
-                    self._on_torque(taken[0])
-        except (AttributeError, TypeError, RuntimeError):  # no such API, or the node is going away
+            self._torque_in.take_pending(PENDING_TAKE_LIMIT)
+        except (InvalidHandle, RuntimeError):  # the node is going away
             return
 
     def _on_timeout(self) -> None:
@@ -418,6 +452,10 @@ class PlantNode(Node):
         if not self._running:
             return
         self._take_pending_torques()
+        due = self._torque_fault.due(self.k)  # fault injection: delayed answers due now
+        if due is not None and due[0] > self._answered_step:
+            self._answered_step, self._held_torque = due
+            self._latency.applied(due[0], time.monotonic())
         if self._answered_step != self.k:
             self.misses += 1
             self.missed_steps.append(self.k)
@@ -432,25 +470,37 @@ class PlantNode(Node):
         self.wall_time_s = time.perf_counter() - self._wall0
         samples = self.k + 1 if self.started else 0
         faults = ""
-        if self.dropped_steps or self.holding_commands or self.watchdog_trips:
+        if self.dropped_steps or self.holding_commands or self.watchdog_trips or self._torque_fault.active:
             faults = (
-                f", {len(self.dropped_steps)} dropped states (fault injection), "
-                f"{self.holding_commands} holding commands, {self.watchdog_trips} watchdog trips"
+                f", {len(self.dropped_steps)} dropped states, {self._torque_fault.dropped} dropped torques "
+                f"(fault injection), {self.holding_commands} holding commands, "
+                f"{self.watchdog_trips} watchdog trips"
             )
-        level = DiagnosticStatus.ERROR if self.failure else DiagnosticStatus.OK
+        guard = self._guard
+        pairing = f"; {self._torque_in.done_text()}; {self._latency.line()}"
+        level = DiagnosticStatus.ERROR if self.failure or guard.refused else DiagnosticStatus.OK
+        message = "FAILED: " + self.failure if self.failure else "done"
+        if guard.refused:
+            message += f"; refused {guard.refused} torque commands: {guard.summary()}"
         try:
-            self._diagnose(level, "FAILED: " + self.failure if self.failure else "done")
+            self._diagnose(level, message)
         except BackPressureTimeout as exc:  # the recorder is stuck: the run's end is in the log only
             self.get_logger().error(str(exc))
         for pub in (*self._sample_pubs, self._diag_pub):
-            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            pub.wait_for_all_acked(Duration(seconds=self._end_ack_timeout_s))
         self.get_logger().info(
             f"{'FAILED' if self.failure else 'done'}: {samples} samples, {self.misses} misses, "
-            f"{self.ignored} ignored commands, wall time {self.wall_time_s:.3f} s, "
-            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']}){faults}"
+            f"{self.ignored} ignored commands, {self._guard.refused} refused commands (not the paired "
+            f"controller), wall time {self.wall_time_s:.3f} s, "
+            f"{samples / self.wall_time_s:.0f} steps/s (mode {self.params['mode']}){faults}{pairing}"
         )
         if not self.finished.done():
             self.finished.set_result(True)
+
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        if hasattr(self, "_torque_in"):
+            self._torque_in.destroy()
 
     def _diagnose(self, level: bytes, message: str) -> None:
         """/diagnostics (name flexjoint_plant) with the run's fault counts."""
@@ -463,7 +513,11 @@ class PlantNode(Node):
             "dropped states (fault injection)": len(self.dropped_steps),
             "watchdog trips": self.watchdog_trips,
             "mode": self.params["mode"],
+            **self._torque_in.diagnostic_values(),
+            "dropped torques (fault injection)": self._torque_fault.dropped,
         }
+        if not self._running and self.k > 0:
+            values.update({f"latency {k}": v for k, v in self._latency.summary().items()})
         stamp = self._diag_msg_stamp
         msg = diagnostics.diagnostics_msg(stamp, NODE_NAME, level, message, values)
         self._diag_pub.publish(msg)
