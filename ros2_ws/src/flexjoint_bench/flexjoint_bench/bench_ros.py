@@ -36,7 +36,7 @@ RECORDED_TOPICS = (
     "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
 )
 DONE_RE = re.compile(
-    r"done: (\d+) samples, (\d+) misses, (\d+) ignored commands, wall time ([\d.]+) s, (\d+) steps/s"
+    r"done: (\d+) samples, (\d+) misses, (\d+) ignored commands, .*?wall time ([\d.]+) s, (\d+) steps/s"
 )
 READY_TIMEOUT_S = 30.0
 

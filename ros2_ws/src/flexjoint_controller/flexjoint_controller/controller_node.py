@@ -88,7 +88,7 @@ class ControllerNode(LifecycleNode):
         self._torque_pub: Any = None  # publishers, subscriptions, timer: made by configure
         self._cs_pub: Any = None
         self._ref_pub: Any = None
-        self._ref_for: ImplicitInverseDynamicsController | None = None  # what _yd, _ld are sized for
+        self._ref_for: AnyController | None = None  # what _yd, _ld are sized for
         self._diag_pub: Any = None
         self._watchdog_timer: Any = None
         self._subscriptions_made: list[Any] = []

@@ -528,7 +528,9 @@ def main(args: list[str] | None = None) -> None:
     node_main.main(
         NODE_NAME, PlantNode, args,
         until=lambda node: node.finished, exit_status=lambda node: 1 if node.failure else 0,
-        executor="events",  # on the loop: the faster executor
+        # not EventsExecutor: it aborts on TorqueInput's GidSubscription (a Waitable around a subscription
+        # it then sees twice: "KeyError: Attempt to replace existing callback", SIGABRT; docs/performance.md)
+        executor="single",
     )
 
 

@@ -12,12 +12,13 @@ under load). Waking every `poll_s` and checking the context (and letting Python 
 makes a stop signal take effect within poll_s whatever happens to that wake-up.
 
 Executor: `single` (rclpy's SingleThreadedExecutor) or `events` (rclpy.experimental.EventsExecutor, its
-callbacks dispatched from C++). Each node's `main` names its default (the plant and the controller: events,
-1.6-1.7x the lockstep rate of single here; docs/performance.md); FLEXJOINT_EXECUTOR=single|events overrides
-it for every node; any other value is refused (exit 2). EventsExecutor's own blocking `spin()` never returns
-after SIGINT (rclpy's handler shuts the context down, but the C++ loop neither stops nor gives the
-interpreter a chance to raise KeyboardInterrupt: reproduced 6 of 6, a second SIGINT does not help); the
-`spin_once(timeout_sec=poll_s)` loop here does not have that problem (exit within ~0.2 s, 6 of 6).
+callbacks dispatched from C++). Each node's `main` names its default (the controller: events; the plant:
+single, because EventsExecutor aborts on its GidSubscription waitable; docs/performance.md);
+FLEXJOINT_EXECUTOR=single|events overrides it for every node; any other value is refused (exit 2).
+EventsExecutor's own blocking `spin()` never returns after SIGINT (rclpy's handler shuts the context down,
+but the C++ loop neither stops nor gives the interpreter a chance to raise KeyboardInterrupt: reproduced 6
+of 6, a second SIGINT does not help); the `spin_once(timeout_sec=poll_s)` loop here does not have that
+problem (exit within ~0.2 s, 6 of 6).
 """
 
 from __future__ import annotations
