@@ -48,7 +48,7 @@ def _build() -> RogueTorqueNode:
 
 
 def main(args=None) -> None:
-    node_main.main(NODE_NAME, _build, args)
+    node_main.main(NODE_NAME, _build, args, executor="events")  # keeps pace with the loop it races
 
 
 if __name__ == "__main__":
