@@ -197,7 +197,6 @@ def test_non_finite_torque_from_the_step_publishes_holding_torque_error(ros, hel
         loop.step()
     s = loop.state
     crafted = loop.state_msg(psi_dot=[1e306, 1e306, 1e306])
-    loop.publish_wrench(loop.wrench_msg())
     loop.publish_state(crafted)
     torque = np.array(loop.wait_torque(BAD_AT).torque)
     np.testing.assert_array_equal(torque, loop.robot.K * (s.psi - s.theta))
