@@ -277,8 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     log("\n== goals (measured in this run; never asserted) ==")
     log(
         format_table(
-            ["goal", "target", "measured", "met"],
-            [[g["description"], g["goal"], g["measured"], g["met"]] for g in out["goals"]],
+            ["goal", "issue 16: now", "target", "measured", "met"],
+            [[g["description"], g["was"], g["goal"], g["measured"], g["met"]] for g in out["goals"]],
         )
     )
     log("\n== summary ==")

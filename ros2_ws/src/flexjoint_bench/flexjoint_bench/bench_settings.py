@@ -17,18 +17,21 @@ DOMAINS_USED = 14  # ROS domains of one run: Settings.domains[i]
 
 # the goal column of project issue 16's table (each printed met / not met, never asserted)
 GOALS = (
-    Goal("controller_step_us_median", 15.0, "controller step median, 3R ideal, h = 1 ms [us]"),
-    Goal("controller_step_us_p99", 60.0, "controller step p99, 3R ideal [us]"),
-    Goal("plant_step_us_median", 30.0, "plant step (RK4, 4 substeps) median [us]"),
-    Goal("lockstep_to_pingpong_ratio", 0.60, "lockstep rate / ping-pong ceiling, no recorder", at_least=True),
+    Goal("controller_step_us_median", 15.0, "controller step median, 3R ideal, h = 1 ms [us]", was="125"),
+    Goal("controller_step_us_p99", 60.0, "controller step p99, 3R ideal [us]", was="256"),
+    Goal("plant_step_us_median", 30.0, "plant step (RK4, 4 substeps) median [us]", was="337"),
+    Goal("lockstep_to_pingpong_ratio", 0.60, "lockstep rate / ping-pong ceiling, no recorder", at_least=True,
+         was="0.16"),
     Goal(
         "lockstep_recorded_to_pingpong_ratio", 0.40, "lockstep rate / ping-pong ceiling, with the recorder",
         at_least=True,
     ),
     Goal("lockstep_recorded_steps_per_s", 1000.0, "lockstep with the recorder (as make demo) [steps/s]",
-         at_least=True),
-    Goal("realtime_miss_over_noise_floor", 2.0, "1 kHz deadline misses (best) / the machine's noise floor"),
-    Goal("realtime_latency_us_median", 300.0, "1 kHz latency publish -> torque median (best) [us]"),
+         at_least=True, was="352-380"),
+    Goal("realtime_miss_over_noise_floor", 2.0, "1 kHz deadline misses (best) / the machine's noise floor",
+         was="9.9 % misses"),
+    Goal("realtime_latency_us_median", 300.0, "1 kHz latency publish -> torque median (best) [us]",
+         was="- (p99 2674)"),
     Goal("recorder_rss_growth_mb", 5.0, "recorder memory flat: VmRSS growth over the run [MB]"),
 )
 

@@ -129,6 +129,7 @@ class Goal:
     limit: float
     description: str
     at_least: bool = False
+    was: str = ""  # the figure before the work the goal is for (e.g. issue 16's "now" column)
 
     def met(self, value: float | None) -> bool | None:
         """True / False, or None when the value was not measured (None or NaN)."""
@@ -149,6 +150,7 @@ def check_goals(goals: Sequence[Goal], values: dict[str, float | None]) -> list[
                 "goal": f"{'>=' if g.at_least else '<='} {g.limit:g}",
                 "measured": v,
                 "met": g.met(v),
+                "was": g.was,
             }
         )
     return rows
