@@ -69,7 +69,6 @@ RT_GAINS = {"gains.alpha_rad_s": [12.5], "gains.beta_rad_s": [150.0]}  # alpha h
 # state's rates: the step at the restart against the last torque before the pause 7.5-14 N m (zero-rate
 # restarts: 54-77 N m), |lambda - lambda_d| from the restart to the next one 8.0-9.5 N, |y - y_d| over the
 # last 20 samples 0.039-0.069 mm (6 runs)
-WATCHDOG_RESTART_STEP_NM = 100.0
 PAUSE_SAMPLES = 10  # states withheld by the relay (at least), one per plant timeout_s (0.05 s)
 PAUSE_RESTART_STEP_NM = 30.0
 PAUSE_END_POSITION_BOUND_M = 1.5e-4
@@ -368,14 +367,14 @@ def test_drop_1pct_states_realtime_run_is_what_its_held_torques_give(ros, helper
         np.testing.assert_allclose(theta, alone["theta"], rtol=1e-12, atol=1e-12)
 
 
-def _controller_with_loop(ros, helpers, watchdog_s):
+def _controller_with_loop(ros, helpers, watchdog_s, report_held_torque=False):
     controller = ros.add(ControllerNode(
         cli_args=helpers.params_file_args(),
         parameter_overrides=[Parameter("watchdog_timeout_s", value=watchdog_s)],
         context=ros.context,
     ))
     probe = ros.probe()
-    loop = helpers.CoreLoop(probe, ros.executor)
+    loop = helpers.CoreLoop(probe, ros.executor, report_held_torque=report_held_torque)
     from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
     pub = probe.create_publisher(HybridTrajectoryMsg, topics.TRAJECTORY, topics.TRAJECTORY_QOS)
     pub.publish(conversions.trajectory_to_msg(build_trajectory(load_params("ideal")["flexjoint_trajectory"])))
@@ -387,9 +386,11 @@ def _controller_with_loop(ros, helpers, watchdog_s):
 def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
     """States stop after sample 119: the watchdog (0.5 s) trips, ERROR, a holding command for the last state;
     when states come back the controller restarts bumplessly and goes back to OK. Counts a stall cannot
-    change: at least one trip, as many holding commands (one per trip, the plant still matched) as
-    restarts after the watchdog."""
-    controller, _, loop = _controller_with_loop(ros, helpers, 0.5)
+    change: at least one trip, as many holding commands (one per trip, the plant still matched) as restarts
+    after the watchdog. The states report the torque held before them, as the plant's do, so the restart
+    starts from the rates under the holding torque: its step is within the fixed bound (the undisturbed
+    run's largest sample-to-sample step + 20 N m)."""
+    controller, _, loop = _controller_with_loop(ros, helpers, 0.5, report_held_torque=True)
     for _ in range(120):
         loop.step()
     last = loop.history[-1][0]
@@ -425,7 +426,8 @@ def test_watchdog_controller_holds_when_states_stop_and_recovers(ros, helpers):
     jump = np.abs(torque - np.array(hold.torque)).max()
     print(f"\nwatchdog restart at step 121: torque step {jump:.3g} N m from the holding torque "
           f"(last controller torque before the stop: {np.abs(held_before).max():.3g} N m), trips {trips}")
-    assert jump < WATCHDOG_RESTART_STEP_NM
+    undisturbed = simulate("ideal", {"flexjoint_plant": {"duration_s": 0.2}}).torque
+    assert jump <= np.abs(np.diff(undisturbed, axis=0)).max() + 20.0, jump
 
 
 def test_watchdog_controller_warns_without_state_publisher(ros, helpers):
