@@ -59,17 +59,15 @@ The other nodes do not depend on the recorder and keep running.
 
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import (
     InvalidHandle,
@@ -79,7 +77,6 @@ from rclpy.exceptions import (
 )
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -87,12 +84,23 @@ from flexjoint_bag.bag_writer import (
     BagOutputError,
     Rosbag2McapWriter,
     offered_qos_profiles_yaml,
-    qos_profile_dict,
 )
 from flexjoint_bag.msg_definitions import (
     InvalidTypeName,
     MessageDefinitionNotFound,
     full_message_definition,
+)
+from flexjoint_bag.recorder_config import (
+    RecorderConfigError,
+    TopicSpec,
+    check_free_space,
+    custom_data,
+    import_message,
+    matched_file_path,
+    parameter_schema,
+    parse_topic_specs,
+    qos_to_rosbag2,
+    ready_file_path,
 )
 
 __all__ = [
@@ -110,22 +118,9 @@ __all__ = [
 
 NODE_NAME = "flexjoint_recorder"
 DRAIN_LIMIT = 1000  # queued messages one callback takes at most, so other topics and timers still run
-DEFAULT_CHUNK_SIZE_BYTES = 768 * 1024
-MIN_FREE_CHUNKS = 2  # refuse to start with less free space than this many chunks
 WRITE_ERROR_EXIT_STATUS = 3
 STOP_POLL_S = 0.1  # the main loop wakes up this often to see a stop signal
 _GRAPH_POLL_PERIOD_S = 0.1
-
-
-class RecorderConfigError(ValueError):
-    """Parameter ``parameter`` has the rejected ``value``; ``reason`` says why."""
-
-    def __init__(self, parameter: str, value: Any, reason: str):
-        self.parameter = parameter
-        self.value = value
-        self.reason = reason
-        shown = "" if value is None else f" {value!r}"
-        super().__init__(f"{parameter}{shown} rejected: {reason}")
 
 
 class RecorderWriteError(Exception):
@@ -140,137 +135,6 @@ class RecorderWriteError(Exception):
             f"output_dir {str(output_dir)!r}: write failed after {messages} messages ({reason}); stopped "
             "recording, the bag keeps every complete chunk (read it with bag_reader.read_bag_unfinished)"
         )
-
-
-@dataclass(frozen=True)
-class TopicSpec:
-    name: str          # fully qualified topic name
-    type_name: str     # pkg/msg/Type
-    transient_local: bool = False
-
-
-def parse_topic_specs(topics: Sequence[str], transient_local_topics: Sequence[str] = ()) -> list[TopicSpec]:
-    """``["/a:pkg/msg/T", ...]`` -> TopicSpecs; raises RecorderConfigError on a malformed entry."""
-    specs: list[TopicSpec] = []
-    names: set[str] = set()
-    latched = set(transient_local_topics)
-    for item in topics:
-        name, sep, type_name = (part.strip() for part in item.partition(":"))
-        if not sep or not name or not type_name:
-            raise RecorderConfigError("topics", item, "each entry must be 'name:pkg/msg/Type'")
-        if not name.startswith("/"):
-            raise RecorderConfigError("topics", item, "topic names must be fully qualified (start with '/')")
-        if type_name.count("/") != 2 or type_name.split("/")[1] != "msg":
-            raise RecorderConfigError("topics", item, "the type must be 'pkg/msg/Type'")
-        if name in names:
-            raise RecorderConfigError("topics", item, f"{name} is listed twice")
-        names.add(name)
-        specs.append(TopicSpec(name, type_name, name in latched))
-    if not specs:
-        raise RecorderConfigError("topics", list(topics), "no topic to record")
-    unknown = sorted(latched - names)
-    if unknown:
-        raise RecorderConfigError("transient_local_topics", unknown, "not listed in 'topics'")
-    return specs
-
-
-def qos_to_rosbag2(qos: QoSProfile) -> dict[str, Any]:
-    """An rclpy QoSProfile (e.g. a publisher's offered QoS from the graph) as rosbag2 stores it."""
-    return qos_profile_dict(
-        history=qos.history.name.lower(),
-        depth=qos.depth,
-        reliability=qos.reliability.name.lower(),
-        durability=qos.durability.name.lower(),
-        deadline_ns=qos.deadline.nanoseconds,
-        lifespan_ns=qos.lifespan.nanoseconds,
-        liveliness=qos.liveliness.name.lower(),
-        liveliness_lease_duration_ns=qos.liveliness_lease_duration.nanoseconds,
-        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
-    )
-
-
-def ready_file_path(output_dir: os.PathLike | str) -> Path:
-    """``<output_dir>/../<bag name>.ready``, written once the recorder's subscriptions exist."""
-    bag = Path(output_dir).resolve()
-    return bag.parent / f"{bag.name}.ready"
-
-
-def matched_file_path(output_dir: os.PathLike | str) -> Path:
-    """``<output_dir>/../<bag name>.matched``: ``<topic> <matched publishers>`` per line, kept current."""
-    bag = Path(output_dir).resolve()
-    return bag.parent / f"{bag.name}.matched"
-
-
-def _custom_data(params_file: str, scenario: str) -> dict[str, str]:
-    """metadata.yaml custom_data of a run; RecorderConfigError if the parameter file cannot be read."""
-    data: dict[str, str] = {}
-    if params_file:
-        try:
-            data["parameters"] = Path(params_file).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise RecorderConfigError("params_file", params_file, f"cannot read it ({err})") from None
-        data["params_file"] = str(Path(params_file).resolve())
-    if scenario:
-        data["scenario"] = scenario
-    return data
-
-
-def _parameter_schema() -> list[tuple[str, Any, ParameterDescriptor]]:
-    """(name, default or type, descriptor) of every parameter; all read-only."""
-    def descriptor(text: str, type_: int, **extra: Any) -> ParameterDescriptor:
-        return ParameterDescriptor(description=text, type=type_, read_only=True, **extra)
-
-    return [
-        ("output_dir", "", descriptor(
-            "Bag folder to create; refused if it exists and is not empty.",
-            ParameterType.PARAMETER_STRING)),
-        # string arrays are declared by type: a [] default would make rclpy type them BYTE_ARRAY
-        ("topics", Parameter.Type.STRING_ARRAY, descriptor(
-            "Topics to record, each 'name:pkg/msg/Type', e.g. "
-            "'/flexjoint/state:flexjoint_msgs/msg/FlexJointState'.",
-            ParameterType.PARAMETER_STRING_ARRAY)),
-        ("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES, descriptor(
-            "MCAP chunk size [bytes]; a crash of the recorder loses at most the unfinished chunk.",
-            ParameterType.PARAMETER_INTEGER,
-            integer_range=[IntegerRange(from_value=1024, to_value=1 << 30, step=1)])),
-        ("transient_local_topics", Parameter.Type.STRING_ARRAY, descriptor(
-            "Topics of 'topics' subscribed with TRANSIENT_LOCAL durability (latched publishers).",
-            ParameterType.PARAMETER_STRING_ARRAY)),
-        ("params_file", "", descriptor(
-            "ROS 2 parameter file of the run: its path and text go into metadata.yaml custom_data "
-            "(params_file, parameters); empty: none.", ParameterType.PARAMETER_STRING)),
-        ("scenario", "", descriptor(
-            "Name of the run's scenario, stored as custom_data scenario; empty: none.",
-            ParameterType.PARAMETER_STRING)),
-    ]
-
-
-def _check_free_space(output_dir: Path, chunk_size: int) -> None:
-    """Refuse a file system (of output_dir or its nearest existing parent) with less than MIN_FREE_CHUNKS
-    chunks of free space: the recording would fail at its first chunk."""
-    probe = output_dir
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    try:
-        stat = os.statvfs(probe)
-    except OSError:
-        return  # the writer reports what is wrong with the path
-    free = stat.f_bavail * stat.f_frsize
-    if free < MIN_FREE_CHUNKS * chunk_size:
-        raise RecorderConfigError(
-            "output_dir", str(output_dir),
-            f"only {free} bytes free on its file system; need at least {MIN_FREE_CHUNKS} chunks "
-            f"({MIN_FREE_CHUNKS * chunk_size} bytes, chunk_size_bytes {chunk_size})",
-        )
-
-
-def _import_message(spec: TopicSpec) -> type:
-    package, _, name = spec.type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{package}.msg"), name)
-    except (ImportError, AttributeError) as err:
-        raise RecorderConfigError("topics", f"{spec.name}:{spec.type_name}",
-                                  f"cannot import the message type ({err})") from None
 
 
 @dataclass
@@ -292,12 +156,12 @@ class FlexJointRecorder(Node):
 
     def __init__(self, **kwargs: Any):
         super().__init__(NODE_NAME, **kwargs)
-        output_dir, specs, chunk_size, custom_data = self._read_parameters()
+        output_dir, specs, chunk_size, custom = self._read_parameters()
         self.output_dir = output_dir
         self._topics: dict[str, tuple[_TopicState, type]] = {}
         self._record_callbacks: dict[str, Callable[[bytes, dict], None]] = {}
         for spec in specs:
-            msg_type = _import_message(spec)
+            msg_type = import_message(spec)
             try:
                 definition = full_message_definition(spec.type_name)
             except (MessageDefinitionNotFound, InvalidTypeName) as err:
@@ -310,7 +174,7 @@ class FlexJointRecorder(Node):
         self.write_error: RecorderWriteError | None = None
         self._drain_enabled = True
         self._writer = self._open_writer(output_dir, chunk_size)
-        self._writer.custom_data = custom_data
+        self._writer.custom_data = custom
 
         try:
             self._remove_ready_file()  # stale ones of an earlier run must not announce this one
@@ -336,7 +200,7 @@ class FlexJointRecorder(Node):
 
     # -- configuration ---------------------------------------------------------------------------------
     def _read_parameters(self) -> tuple[Path, list[TopicSpec], int, dict[str, str]]:
-        for name, value, descriptor in _parameter_schema():
+        for name, value, descriptor in parameter_schema():
             try:
                 self.declare_parameter(name, value, descriptor)
             except (InvalidParameterTypeException, InvalidParameterValueException) as err:
@@ -353,7 +217,7 @@ class FlexJointRecorder(Node):
             raise RecorderConfigError("output_dir", output_dir, "required (the bag folder)")
         specs = parse_topic_specs(string_array("topics"), string_array("transient_local_topics"))
         chunk_size = int(self.get_parameter("chunk_size_bytes").value)
-        custom = _custom_data(self.get_parameter("params_file").value, self.get_parameter("scenario").value)
+        custom = custom_data(self.get_parameter("params_file").value, self.get_parameter("scenario").value)
         return Path(output_dir).expanduser().absolute(), specs, chunk_size, custom
 
     def _open_writer(self, output_dir: Path, chunk_size: int) -> Rosbag2McapWriter:
@@ -363,7 +227,7 @@ class FlexJointRecorder(Node):
                                           "it exists and is not an empty directory")
         except OSError as err:
             raise RecorderConfigError("output_dir", str(output_dir), err.strerror or str(err)) from None
-        _check_free_space(output_dir, chunk_size)
+        check_free_space(output_dir, chunk_size)
         try:
             return Rosbag2McapWriter(output_dir, chunk_size=chunk_size)
         except BagOutputError as err:
