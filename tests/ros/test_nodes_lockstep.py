@@ -190,8 +190,9 @@ def test_realtime_mode_runs_on_the_wall_clock():
         assert len(missed) == plant.misses and missed == sorted(set(missed))
         assert set(missed) <= set(range(plant.steps))
         # late or not, every state reached the controller and was answered, none refused, one start; a tick
-        # that missed its answer held an older torque, which the next state reports: one `torque not
-        # applied` restart per miss (but a miss at the last tick, with no next state)
+        # that missed its answer held an older torque, which the next state reports: a `torque not applied`
+        # restart, unless that older torque was the controller's latest answer anyway (it came one tick late
+        # and nothing newer had been sent), or the miss was the last tick (no next state): at most one a miss
         assert _spin_until(executor, lambda: controller.supervisor.samples == plant.steps, WAIT_S), (
             f"awaited the controller's answers to all {plant.steps} states: {controller.supervisor.samples}")
         sup = controller.supervisor
@@ -200,7 +201,7 @@ def test_realtime_mode_runs_on_the_wall_clock():
         assert controller.supervisor.restarts["start"] == 1
         assert sum(controller.supervisor.restarts.values()) == 1 + not_applied
         last_missed = plant.steps - 1 in missed
-        assert not_applied == plant.misses - last_missed, (not_applied, missed)
+        assert not_applied <= plant.misses - last_missed, (not_applied, missed)
         print(f"\nrealtime h 4 ms: {plant.misses} misses {missed}, {not_applied} 'torque not applied' "
               "restarts")
     finally:
