@@ -6,7 +6,8 @@ readable bag (issue 10: a SIGSEGV on SIGINT was seen once).
 
 This process publishes three topics (RELIABLE, KEEP_ALL) with a counter in every message, about 1,500
 messages/s in all. For each stop it starts the installed recorder, waits until the recorder has matched all
-three publishers, lets it record for a random 0-300 ms, signals it (SIGINT and SIGTERM alternately) and
+three publishers and records on each topic (its .matched file), lets it record for a random 0-300 ms,
+signals it (SIGINT and SIGTERM alternately) and
 checks: exit status 0, a bag with a summary and metadata.yaml that the mcap reader opens, the same counts in
 metadata.yaml and in the file, and per topic a contiguous run of counters (nothing lost between the first
 and the last message recorded). Prints one line per failure and `N of N stops left a complete, readable
@@ -45,8 +46,9 @@ def _matched(bag: Path) -> bool:
         lines = matched_file_path(bag).read_text().split("\n")
     except OSError:
         return False
-    counts = dict(line.split() for line in lines if line.strip())
-    return all(int(counts.get(t, 0)) > 0 for t in TOPICS)
+    rows = {row[0]: row[1:] for row in (line.split() for line in lines) if len(row) >= 3}
+    # matched, and messages are being recorded on every topic
+    return all(t in rows and int(rows[t][0]) > 0 and int(rows[t][1]) > 0 for t in TOPICS)
 
 
 def check_bag(bag: Path) -> str:
@@ -110,7 +112,9 @@ def main(argv: list[str] | None = None) -> int:
                                      "-p", f"topics:={topics_param}"], env=env,
                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             deadline = time.monotonic() + 60.0
-            # both sides matched: the recorder's subscriptions (its .matched file) and our publishers
+            # both sides matched (the recorder's .matched file, our publishers) and messages being recorded: a
+            # recorder joining running publishers got nothing for up to ~150 ms after matching (with the 50 ms
+            # heartbeats of scripts/fastdds_localhost_discovery.xml; not with the default 3 s)
             while time.monotonic() < deadline and proc.poll() is None and not (
                     ready_file_path(bag).is_file() and (args.no_matched_file or _matched(bag))
                     and all(pub.get_subscription_count() > 0 for pub in pubs)):

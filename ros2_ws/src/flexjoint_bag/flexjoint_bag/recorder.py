@@ -29,13 +29,13 @@ written when its first message arrives, with the offered QoS and ``topic_type_ha
 the ROS graph then reports them; a topic without messages gets its channel at exit (``""`` hash and no
 QoS if no publisher was ever seen).
 
-Readiness: once the subscriptions exist the recorder writes ``<output_dir>/../<bag name>.ready``
-(its pid on the first line, then one topic per line) and logs ``recording N topics to <dir>``. Every 0.1 s it
-also rewrites ``<output_dir>/../<bag name>.matched``: one line ``<topic> <n>`` per topic, n the publishers its
-subscription has matched. A script waits for these files (scripts/run_demo.sh starts the plant only once the
-recorder has matched the controller's and the trajectory node's topics; the plant itself waits until its own
-publishers have matched the recorder: parameter `wait_for_nodes`). Stale files are removed at start, and both
-at exit.
+Readiness: once the subscriptions exist the recorder writes ``<output_dir>/../<bag name>.ready`` (its pid on
+the first line, then one topic per line) and logs ``recording N topics to <dir>``. Every 0.1 s it also
+rewrites ``<output_dir>/../<bag name>.matched``: one line ``<topic> <n> <recorded>`` per topic, n the
+publishers its subscription has matched, recorded the messages written so far. A script waits for these
+files (scripts/run_demo.sh starts the plant only once the recorder has matched the controller's and the
+trajectory node's topics; the plant itself waits until its own publishers have matched the recorder:
+parameter `wait_for_recorder`). Stale files are removed at start, and both at exit.
 
 Metadata: parameters ``params_file`` (a ROS 2 parameter file) and ``scenario`` (a name) go into
 metadata.yaml's ``custom_data`` as ``params_file`` (the path), ``parameters`` (the file's text) and
@@ -339,8 +339,10 @@ class FlexJointRecorder(Node):
         self._write_matched_file()
 
     def _write_matched_file(self) -> None:
-        """``<topic> <matched publishers>`` per line, rewritten (atomically) when a count changes."""
-        text = "".join(f"{name} {state.subscription.get_publisher_count()}\n"
+        """``<topic> <matched publishers> <messages recorded>`` per line, rewritten (atomically) when a count
+        changes."""
+        counts = self._writer.message_counts
+        text = "".join(f"{name} {state.subscription.get_publisher_count()} {counts.get(name, 0)}\n"
                        for name, (state, _) in self._topics.items())
         if text == self._matched_text:
             return
