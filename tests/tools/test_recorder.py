@@ -90,7 +90,7 @@ def _spin_until(executor, predicate, timeout_s: float) -> bool:
     return True
 
 
-def _wait_matched(executor, publisher, timeout_s: float = 5.0) -> None:
+def _wait_matched(executor, publisher, timeout_s: float = 30.0) -> None:
     assert _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout_s), \
         f"no subscription matched {publisher.topic_name} within {timeout_s} s"
 
@@ -255,6 +255,9 @@ def test_recorder_stop_signal_gives_complete_bag(publisher_node, tmp_path, stop)
     try:
         n = 1000
         rate = _publish_states(node, executor, state_topic, n)
+        # the latched trajectory goes to the recorder once its own subscription has matched: await that too
+        _wait_matched(executor, traj_pub)
+        assert traj_pub.wait_for_all_acked(Duration(seconds=60.0)), "awaited the latched trajectory's ack"
         proc.send_signal(stop)
         out, err = proc.communicate(timeout=10)
     finally:
