@@ -308,7 +308,9 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> None:
-    node_main.main(NODE_NAME, ControllerNode, args, executor="events")  # on the loop: the faster executor
+    # SingleThreadedExecutor by default: on EventsExecutor the controller once did not exit on SIGINT or
+    # SIGTERM within 10 s in a soak run (killed, 137); FLEXJOINT_EXECUTOR=events selects it (faster lockstep)
+    node_main.main(NODE_NAME, ControllerNode, args, executor="single")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ under load). Waking every `poll_s` and checking the context (and letting Python 
 makes a stop signal take effect within poll_s whatever happens to that wake-up.
 
 Executor: `single` (rclpy's SingleThreadedExecutor) or `events` (rclpy.experimental.EventsExecutor, its
-callbacks dispatched from C++). Each node's `main` names its default (the controller: events; the plant:
+callbacks dispatched from C++). Each node's `main` names its default (the controller: single, as the plant:
 single, because EventsExecutor aborts on its GidSubscription waitable; docs/performance.md);
 FLEXJOINT_EXECUTOR=single|events overrides it for every node; any other value is refused (exit 2).
 EventsExecutor's own blocking `spin()` never returns after SIGINT (rclpy's handler shuts the context down,
