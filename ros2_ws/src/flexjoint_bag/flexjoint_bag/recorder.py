@@ -60,7 +60,6 @@ The other nodes do not depend on the recorder and keep running.
 from __future__ import annotations
 
 import os
-import signal
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -102,6 +101,7 @@ from flexjoint_bag.recorder_config import (
     qos_to_rosbag2,
     ready_file_path,
 )
+from flexjoint_ros.node_main import StopSignals
 
 __all__ = [
     "NODE_NAME",
@@ -406,49 +406,43 @@ def main(args: list[str] | None = None) -> int:
     """Console script ``recorder``. Returns the exit status (0, 2 on a configuration error, 3 on a write
     error).
 
-    SIGINT / SIGTERM set a flag (rclpy's signal handlers are not installed: they shut the context down from
-    another thread while this one may be taking a message); the loop then takes every queued message, closes
-    the bag and shuts ROS down, all on this thread.
+    SIGINT / SIGTERM set a flag (flexjoint_ros.node_main.StopSignals, without escalation: rclpy's signal
+    handlers are not installed, they shut the context down from another thread while this one may be taking
+    a message); the loop then takes every queued message, closes the bag and shuts ROS down, all on this
+    thread.
     """
-    stop_signals: list[int] = []
-
-    def note_stop(signum: int, _frame: object) -> None:
-        stop_signals.append(signum)  # nothing else: no exception can land in the middle of a bag write
-
-    previous = {s: signal.signal(s, note_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    executor = None
-    status = 0
-    try:
+    with StopSignals(escalate=False) as stopped:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        node = None
+        executor = None
+        status = 0
         try:
-            node = FlexJointRecorder()
-        except RecorderConfigError as err:
-            print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
-            return 2
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        try:
-            while not stop_signals and node.context.ok():  # wakes every STOP_POLL_S to see the flag
-                executor.spin_once(timeout_sec=STOP_POLL_S)
-            if stop_signals:
-                node.get_logger().info(f"stopping on {signal.Signals(stop_signals[0]).name}")
-                node.take_all_queued()
-        except ExternalShutdownException:
-            pass
-        except RecorderWriteError as err:
-            print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
-            status = WRITE_ERROR_EXIT_STATUS
-        return status
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=0.0)
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+            try:
+                node = FlexJointRecorder()
+            except RecorderConfigError as err:
+                print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
+                return 2
+            executor = SingleThreadedExecutor(context=node.context)
+            executor.add_node(node)
+            try:
+                while not stopped() and node.context.ok():  # wakes every STOP_POLL_S to see the flag
+                    executor.spin_once(timeout_sec=STOP_POLL_S)
+                if stopped():
+                    node.get_logger().info(f"stopping on {stopped.name}")
+                    node.take_all_queued()
+            except ExternalShutdownException:
+                pass
+            except RecorderWriteError as err:
+                print(f"{NODE_NAME}: {err}", file=sys.stderr, flush=True)
+                status = WRITE_ERROR_EXIT_STATUS
+            return status
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=0.0)
+            if node is not None:
+                node.close()
+                node.destroy_node()
+            rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

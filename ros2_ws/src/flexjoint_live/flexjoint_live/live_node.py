@@ -30,11 +30,9 @@ import time
 from typing import Any
 
 import foxglove
-import rclpy
 from foxglove.channels import SceneUpdateChannel
 from foxglove.websocket import ChannelView, Client
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -187,24 +185,16 @@ class LiveNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
+    """Serve until SIGINT / SIGTERM (flexjoint_ros.node_main.main: exit 2 on a refused parameter)."""
     started = time.monotonic()
-    try:
-        node = LiveNode()
-        project.spin(node)
-    except ConfigError as exc:
-        project.exit_on_config_error(NODE_NAME, exc)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            # print, not the logger: after a signal the context is shut down and /rosout is gone
-            wall_s = time.monotonic() - started
-            print(f"[{NODE_NAME}] stopping: {node.scenes} scene updates in {wall_s:.1f} s", flush=True)
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+    def close(node: LiveNode) -> None:
+        # print, not the logger: after a signal the context may be shut down and /rosout gone
+        wall_s = time.monotonic() - started
+        print(f"[{NODE_NAME}] stopping: {node.scenes} scene updates in {wall_s:.1f} s", flush=True)
+        node.close()
+
+    project.node_main(NODE_NAME, LiveNode, args, close=close)
 
 
 if __name__ == "__main__":

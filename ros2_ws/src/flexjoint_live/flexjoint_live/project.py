@@ -4,7 +4,8 @@ The topics the live view forwards, with their message types (the names are flexj
 ``ros2msg`` schema text of a type (flexjoint_bag.msg_definitions, byte for byte what the bags hold), a
 recorded run's arrays (flexjoint_analysis.run_data, for the README's picture), raw bag reading
 (flexjoint_bag.bag_reader), ROS domain leases (flexjoint_bag.ros_domain), the
-message conversions and the node-parameter helpers of the nodes, and the core's builders.
+message conversions, the node-parameter helpers and the process entry point of the nodes
+(flexjoint_ros.node_main.main), and the core's builders.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from flexjoint_msgs.msg import (
 )
 from flexjoint_ros import topics
 from flexjoint_ros.conversions import stamp_ns, trajectory_from_msg
-from flexjoint_ros.node_main import exit_on_config_error, spin
+from flexjoint_ros.node_main import main as node_main
 from flexjoint_ros.parameters import declare_and_validate
 
 __all__ = [
@@ -38,10 +39,9 @@ __all__ = [
     "lease_domains",
     "HybridTrajectory",
     "declare_and_validate",
-    "exit_on_config_error",
     "full_message_definition",
     "load_run",
-    "spin",
+    "node_main",
     "stamp_ns",
     "topics",
     "trajectory_from_msg",
