@@ -127,9 +127,9 @@ def test_commands_z_gamma_continuous_at_every_segment_boundary(scenario):
                 continue
             lo, hi = kb - 20, kb + 20
             # the value moves across the boundary by no more than one step of the rate it has nearby
-            # (measured: at most 1.0 of it)
+            # (measured: at most 1.000 of it, z of `ideal` at 0.55 s; the runs are deterministic)
             ratio = _jump_ratio(series, kb)
-            assert np.all(ratio <= 1.5), (name, tb, ratio)
+            assert np.all(ratio <= 1.1), (name, tb, ratio)
             # the rate is continuous too: its change at the boundary is no larger than its change nearby
             window = np.r_[lo : kb - 2, kb + 2 : hi]
             typical_accel = np.abs(accel[window]).max(axis=0)
