@@ -38,11 +38,18 @@ class TrackingSummary:
     iteration_histogram: dict[int, int]
 
     def lines(self) -> list[str]:
+        """The figures as text; a kind of coordinate the task does not have is said to be absent."""
+
+        def row_error(label: str, value: float, text: str) -> str:
+            if math.isnan(value):
+                return f"  {label} error: none in the task"
+            return f"  {label} error max {text}"
+
         return [
             f"window t >= {self.window_start_s:g} s:",
-            f"  position error max {self.position_error_m * 1e3:.4f} mm",
-            f"  orientation error max {self.orientation_error_deg:.5f} deg",
-            f"  joint coordinate error max {self.joint_error_rad:.3g} rad",
+            row_error("position", self.position_error_m, f"{self.position_error_m * 1e3:.4f} mm"),
+            row_error("orientation", self.orientation_error_deg, f"{self.orientation_error_deg:.5f} deg"),
+            row_error("joint coordinate", self.joint_error_rad, f"{self.joint_error_rad:.3g} rad"),
             f"  force error max {self.force_error_n:.4f} N",
             f"  |g| max {self.constraint_violation_m:.2e} m",
             f"  |T| max {self.torque_max_nm:.2f} N m; |T_k+1 - T_k| max at boundaries "
