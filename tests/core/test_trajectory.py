@@ -13,9 +13,8 @@ from flexjoint_core.trajectory import (
     Segment,
     SegmentKind,
     paper_trajectory,
-    trajectory_from_dict,
-    trajectory_to_dict,
 )
+from flexjoint_core.trajectory_file import trajectory_from_dict, trajectory_to_dict
 
 CONST = SegmentKind.CONSTANT
 CYC = SegmentKind.CYCLOIDAL

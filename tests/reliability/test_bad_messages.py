@@ -21,7 +21,7 @@ from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.simulation import load_params, simulate
-from flexjoint_core.trajectory import trajectory_to_dict
+from flexjoint_core.trajectory_file import trajectory_to_dict
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_plant.plant_node import PlantNode

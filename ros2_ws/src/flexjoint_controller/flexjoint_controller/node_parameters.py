@@ -31,7 +31,7 @@ TRAJECTORY_NODE = (
     ParamSpec(
         "trajectory.segments_path",
         "",
-        "YAML file with the trajectory's segments (flexjoint_core.trajectory.trajectory_from_dict schema); "
+        "YAML file with the trajectory's segments (flexjoint_core.trajectory_file schema); "
         "empty: trajectory.kind and its parameters",
     ),
 )

@@ -5,7 +5,7 @@ depth 1), with channels y1, y2 (the motion coordinates along the surface [m]) an
 [N]), segment times relative to t = 0. It is not on the loop: the controller, which holds this trajectory,
 publishes /flexjoint/reference per sample (so no third process reacts to every state). Parameters:
 flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
-`trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory.trajectory_from_dict schema:
+`trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory_file schema:
 `motion:` and `force:` lists of `{name, segments: [{kind: constant|cycloidal, start_time_s, duration_s,
 start_value, end_value}, ...]}`) instead of trajectory.kind. A bad file (missing, not YAML, overlapping,
 unordered or gapped segments, ...) exits 2 at start with one line naming `trajectory.segments_path[<field>]`.
@@ -23,7 +23,8 @@ from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_core.trajectory import HybridTrajectory, trajectory_from_dict
+from flexjoint_core.trajectory import HybridTrajectory
+from flexjoint_core.trajectory_file import trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
 from flexjoint_ros.parameters import declare_and_validate, node_config_error

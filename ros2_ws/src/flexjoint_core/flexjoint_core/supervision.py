@@ -59,7 +59,8 @@ from .supervision_outcome import (
     Report,
     merged,
 )
-from .trajectory import HybridTrajectory, trajectory_to_dict
+from .trajectory import HybridTrajectory
+from .trajectory_file import trajectory_to_dict
 
 DIAGNOSTICS_EVERY = 100  # samples between two periodic reports
 REJECT_DIAGNOSTICS_PERIOD_S = 0.1  # a flood of refused messages reports at most this often
