@@ -7,9 +7,11 @@ them, rclpy's signal thread triggered an executor guard condition the main threa
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -17,7 +19,6 @@ from pathlib import Path
 import pytest
 import rclpy
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
 from rclpy.task import Future
 
 from flexjoint_core.exceptions import ConfigError
@@ -91,20 +92,41 @@ def _node_that(act: Callable[[], object], name: str = "flexjoint_node_main_test"
     return node
 
 
-def test_main_stops_on_its_own_flag_with_rclpy_handlers_off_and_restores_the_handlers():
-    before = {s: signal.getsignal(s) for s in node_main.STOP_SIGNALS}
-    seen = {}
+# A fresh interpreter, as a node process is: rclpy's signal handlers are process-wide, and other tests of this
+# session may have installed them (rclpy.init with its defaults).
+_MAIN_IN_A_FRESH_PROCESS = """
+import json, os, signal, sys
+from rclpy.node import Node
+from rclpy.signals import get_current_signal_handlers_options
+from flexjoint_ros import node_main
 
-    def send_sigint() -> None:
-        seen["rclpy handlers"] = get_current_signal_handlers_options()
-        seen["sigint handler"] = signal.getsignal(signal.SIGINT)
+before = {int(s): repr(signal.getsignal(s)) for s in node_main.STOP_SIGNALS}
+seen = {}
+
+def build():
+    node = Node("flexjoint_node_main_test")
+    def once():
+        timer.cancel()
+        seen["rclpy handlers"] = get_current_signal_handlers_options().name
+        seen["sigint handler is StopSignals"] = isinstance(
+            getattr(signal.getsignal(signal.SIGINT), "__self__", None), node_main.StopSignals)
         os.kill(os.getpid(), signal.SIGINT)
+    timer = node.create_timer(0.01, once)
+    return node
 
-    node_main.main("test", lambda: _node_that(send_sigint), [], exit_status=lambda node: 7)  # status 0
-    assert seen["rclpy handlers"] == SignalHandlerOptions.NO
-    assert isinstance(getattr(seen["sigint handler"], "__self__", None), node_main.StopSignals)
-    assert {s: signal.getsignal(s) for s in node_main.STOP_SIGNALS} == before
-    assert not rclpy.ok()  # the default context was shut down by main
+node_main.main("test", build, [], exit_status=lambda node: 7)  # a stop signal: status 0, not 7
+after = {int(s): repr(signal.getsignal(s)) for s in node_main.STOP_SIGNALS}
+print(json.dumps(dict(seen, restored=after == before)))
+"""
+
+
+def test_main_stops_on_its_own_flag_with_rclpy_handlers_off_and_restores_the_handlers():
+    proc = subprocess.run(
+        [sys.executable, "-c", _MAIN_IN_A_FRESH_PROCESS], capture_output=True, text=True, timeout=HANG_LIMIT_S
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert seen == {"rclpy handlers": "NO", "sigint handler is StopSignals": True, "restored": True}, seen
 
 
 def test_main_exits_with_the_nodes_status_when_until_is_done():

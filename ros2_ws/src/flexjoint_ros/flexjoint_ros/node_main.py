@@ -78,7 +78,8 @@ class StopSignals:
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
+            if handler is not None:  # None: installed outside Python (e.g. by rclpy.init), not restorable
+                signal.signal(signum, handler)
         self._previous = {}
 
     def __call__(self) -> bool:
