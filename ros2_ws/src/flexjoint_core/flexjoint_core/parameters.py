@@ -156,6 +156,63 @@ COMMON = (
     _p("task.joints", [""], 'URDF joints whose angles are motion coordinates (redundancy); [""]: none'),
 )
 
+ENGINES = ("eq30", "mujoco")
+MUJOCO_INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")  # = mujoco_model.INTEGRATORS
+MUJOCO_CONES = ("pyramidal", "elliptic")  # = mujoco_model.CONES
+
+# engine mujoco: the contact and integration settings (mujoco_model.ContactSettings, which checks them
+# together, e.g. solref >= 2 timesteps); the defaults hold the paper's stiff force loop (docs/mujoco.md)
+MUJOCO = (
+    _p(
+        "mujoco.timestep_s",
+        0.00025,
+        "MuJoCo timestep [s]; h_s must be an integer multiple of it",
+        lo=0.0,
+        lo_open=True,
+        hi=0.1,
+    ),
+    _p(
+        "mujoco.solref",
+        [0.0005, 1.0],
+        "normal contact (time constant [s] >= 2 mujoco.timestep_s, damping ratio): contact softness",
+        lo=0.0,
+        lo_open=True,
+        hi=1e3,
+    ),
+    _p(
+        "mujoco.solimp",
+        [0.1, 0.1, 0.001, 0.5, 2.0],
+        "contact impedance (d0, d_width, width [m], midpoint, power)",
+        lo=0.0,
+        hi=1e3,
+    ),
+    _p(
+        "mujoco.solreffriction",
+        [0.0, 0.0],
+        "friction rows (time constant [s], damping ratio); [0, 0]: mujoco.solref; elliptic cone only",
+        lo=0.0,
+        hi=1e3,
+    ),
+    _p(
+        "mujoco.friction",
+        [0.0, 0.0, 0.0],
+        "friction coefficients (tangential, torsional, rolling); nonzero needs mujoco.condim 3, 4 or 6",
+        lo=0.0,
+        hi=100.0,
+    ),
+    _p("mujoco.condim", 1, "contact dimension: 1 frictionless, 3 tangential friction, 4, 6", lo=1, hi=6),
+    _p("mujoco.cone", "pyramidal", "friction cone", choices=MUJOCO_CONES),
+    _p("mujoco.integrator", "Euler", "MuJoCo integrator (Euler: semi-implicit)", choices=MUJOCO_INTEGRATORS),
+    _p(
+        "mujoco.contact_radius_m",
+        0.001,
+        "radius of the contact sphere at the end point [m]",
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
+    ),
+)
+
 PLANT = COMMON + (
     _p("duration_s", 1.0, "simulated time [s]", lo=0.0, lo_open=True, hi=3600.0),
     _p("substeps", 4, "RK4 substeps per sample period", lo=1, hi=1000),
@@ -180,9 +237,18 @@ PLANT = COMMON + (
     _p(
         "implementation",
         "compiled",
-        "plant step: compiled (native kernel, built by make setup) | python (the reference)",
+        "plant step (engine eq30): compiled (native kernel, built by make setup) | python (the reference)",
         choices=("compiled", "python"),
     ),
+    _p(
+        "engine",
+        "eq30",
+        "the simulated robot: eq30 (the paper's plant, eq 30: ideal bilateral constraint, RK4 with "
+        "`substeps`) | mujoco (MuJoCo: unilateral, compliant contact with a fixed plane, the mujoco.* "
+        "settings; docs/mujoco.md)",
+        choices=ENGINES,
+    ),
+    *MUJOCO,
 )
 
 CONTROLLER = COMMON + (

@@ -1,7 +1,8 @@
 """A packaged scenario run in process, without ROS: the reference for the ROS run, tests and benchmarks.
 
 `simulate(scenario)` builds the plant, trajectory and controller from the scenario's parameter file (as the
-nodes do, through `assembly`) and runs them in `closed_loop.run_closed_loop`.
+nodes do, through `assembly` and `plant_engine`: the plant is the one `engine` names, eq30 or mujoco) and
+runs them in `closed_loop.run_closed_loop`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajector
 from .closed_loop import run_closed_loop
 from .exceptions import ConfigError
 from .run_result import RunResult
-from .sampled_plant import Eq30Plant
+from .plant_engine import build_sampled_plant
 from .surface_assembly import task_row_kinds
 
 __all__ = ["load_params", "scenario_names", "scenario_path", "simulate"]
@@ -69,13 +70,14 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
     trajectory = build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
     controller = build_controller(cp, trajectory)
     steps = int(round(pp["duration_s"] / pp["h_s"])) + 1
-    result = run_closed_loop(Eq30Plant(setup.plant, setup.state0), controller, steps)
+    result = run_closed_loop(build_sampled_plant(pp, setup), controller, steps)  # the `engine`'s plant
     if result.error is not None:
         raise result.error
     if result.status != "ok":
         raise ValueError(f"{name_or_path}: {result.message}")
     result.meta.update(
         scenario=str(name_or_path),
+        engine=pp["engine"],
         force_source=cp["force_source"],
         integral=cp["gains.integral"],
         model_error={k: cp[k] for k in cp if k.startswith("model_error.")},

@@ -1,4 +1,8 @@
-"""Node `flexjoint_plant`: the simulated constrained flexible-joint robot (eq 30, RK4, torque held over h).
+"""Node `flexjoint_plant`: the simulated constrained flexible-joint robot, torque held over h.
+
+The robot is the SampledPlant the parameter `engine` names (flexjoint_core.plant_engine): eq30 (eq 30, RK4,
+the default) or mujoco (MuJoCo, unilateral compliant contact, the `mujoco.*` settings; docs/mujoco.md),
+the same object simulate() advances for the scenario; the node publishes the same topics for both.
 
 Per sample k = 0 .. N-1 (N = round(duration_s / h_s) + 1, as flexjoint_core.simulation.simulate) it publishes,
 in this order (the state first: it is the one message on the critical path, the controller steps on it alone;
@@ -87,6 +91,7 @@ from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.command_guard import Verdict
 from flexjoint_core.exceptions import ConfigError
+from flexjoint_core.plant_engine import build_sampled_plant
 from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.pairing import TorqueInput
@@ -124,9 +129,9 @@ class PlantNode(Node):
         robot = build_robot(p)  # once; refuses bad robot files, naming the node's parameters
         try:
             setup = build_plant(p, robot)
+            self._plant = build_sampled_plant(p, setup)  # the `engine`: eq30 or mujoco
         except ConfigError as exc:
             raise node_config_error(exc, p) from None
-        self._plant = setup.plant
         self._state = setup.state0
         self._robot = setup.robot
         self._normal = np.array(setup.constraint.normal, dtype=float)
@@ -147,7 +152,7 @@ class PlantNode(Node):
         # the static torque of the initial equilibrium: K (psi_0 - theta_0)
         self._held_torque = self._robot.K * (self._state.psi - self._state.theta)
         try:
-            self._lam = self._plant.contact_force(self._state)
+            self._lam = self._plant.contact_force()
         except np.linalg.LinAlgError as exc:  # e.g. a stretched arm: the constraint Jacobian vanishes
             raise ConfigError(
                 "initial_pose_deg", np.degrees(self._state.theta).round(6).tolist(), f"a regular pose ({exc})"
@@ -333,12 +338,13 @@ class PlantNode(Node):
             self._finish()
             return
         try:
-            state = self._plant.step(self._state, torque)
+            state = self._plant.hold(torque)
             values = (state.theta, state.theta_dot, state.psi, state.psi_dot)
             if not all(np.all(np.isfinite(v)) for v in values):
                 raise FloatingPointError("non-finite state")
-            lam = self._plant.contact_force(state)
-        except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:
+            lam = self._plant.contact_force()
+        # RuntimeError: MuJoCo reported bad accelerations (MujocoPlant.hold)
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError, RuntimeError) as exc:
             t_s = self.k * self._h
             self.failure = f"the simulation diverged after sample {self.k} (t {t_s:.4f} s): {exc}"
             self.get_logger().error(self.failure)
