@@ -43,8 +43,8 @@ def test_the_mujoco_scenarios_name_the_engine_and_the_settings_of_docs_mujoco():
         mine, theirs = load_params(f"mujoco_{paper}"), load_params(paper)
         assert mine["flexjoint_controller"] == theirs["flexjoint_controller"]
         assert mine["flexjoint_trajectory"] == theirs["flexjoint_trajectory"]
-        changed = {k for k in theirs["flexjoint_plant"] if mine["flexjoint_plant"][k] != theirs["flexjoint_plant"][k]}
-        assert changed == {"engine"}
+        mp, tp = mine["flexjoint_plant"], theirs["flexjoint_plant"]
+        assert {k for k in tp if repr(mp[k]) != repr(tp[k])} == {"engine"}  # repr: NaN == NaN
 
 
 def test_engine_eq30_is_the_eq30_plant_and_mujoco_the_mujoco_plant():
@@ -88,7 +88,7 @@ def test_simulate_on_mujoco_is_the_closed_loop_of_the_mujoco_plant_bit_for_bit()
         ("mujoco.condim", 2),
         ("mujoco.friction", [0.1, 0.0, 0.0]),  # with condim 1: it would be ignored
         ("mujoco.solreffriction", [0.1, 1.0]),  # with the pyramidal cone: ignored by MuJoCo
-        ("mujoco.timestep_s", 0.0003),  # h_s is no multiple of it
+        ("mujoco.timestep_s", 0.00024),  # h_s is no multiple of it
     ],
 )
 def test_bad_contact_settings_are_refused_naming_the_parameter(name, value):

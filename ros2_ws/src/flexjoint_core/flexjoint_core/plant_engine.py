@@ -6,8 +6,8 @@ the same engine, built the same way, in and out of ROS:
 - `engine: eq30`: `Eq30Plant` around the setup's `FlexJointPlant` (eq 30, RK4 with `substeps`), from the
   setup's initial state: exactly the plant the node and simulate() stepped before engines existed.
 - `engine: mujoco`: `MujocoPlant` (mujoco_plant.py) of the setup's true robot on its plane (a fixed plane
-  only: `constraint.type` plane, or moving_plane at `constraint.offset_rate_m_s` 0), from the same initial state, with the
-  `mujoco.*` settings validated into a `ContactSettings` (`contact_settings`).
+  only: `constraint.type` plane, or moving_plane at `constraint.offset_rate_m_s` 0), from the same initial
+  state, with the `mujoco.*` settings validated into a `ContactSettings` (`contact_settings`).
 
 Bad settings are refused with ConfigError naming the parameter (`mujoco.solref`, ...).
 """

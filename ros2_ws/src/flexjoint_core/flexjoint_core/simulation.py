@@ -7,18 +7,21 @@ runs them in `closed_loop.run_closed_loop`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from . import parameters
-from .assembly import CONFIG_DIR, build_controller, build_plant, build_trajectory, motion_start
+from .assembly import CONFIG_DIR, PlantSetup, build_controller, build_plant, build_trajectory, motion_start
 from .closed_loop import run_closed_loop
 from .exceptions import ConfigError
-from .run_result import RunResult
 from .plant_engine import build_sampled_plant
+from .run_result import RunResult
+from .sampled_plant import SampledPlant
 from .surface_assembly import task_row_kinds
+from .trajectory import HybridTrajectory
 
-__all__ = ["load_params", "scenario_names", "scenario_path", "simulate"]
+__all__ = ["ScenarioLoop", "build_scenario", "load_params", "scenario_names", "scenario_path", "simulate"]
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -57,12 +60,23 @@ def load_params(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] |
     }
 
 
-def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None) -> RunResult:
-    """Run a scenario in process and return its time histories.
+@dataclass
+class ScenarioLoop:
+    """What simulate() runs: the scenario's validated parameters, plant setup, trajectory, controller, the
+    SampledPlant of its `engine` (at sample 0) and the number of samples."""
 
-    Raises what stopped the loop (ConvergenceError of eq (29), ValueError on a non-finite value) instead of
-    returning a partial run.
-    """
+    params: dict[str, dict[str, Any]]
+    setup: PlantSetup
+    trajectory: HybridTrajectory
+    controller: Any
+    plant: SampledPlant
+    steps: int
+
+
+def build_scenario(
+    name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None
+) -> ScenarioLoop:
+    """The objects of a scenario, built as the nodes build them (assembly, plant_engine)."""
     params = load_params(name_or_path, overrides)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
@@ -70,7 +84,20 @@ def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | No
     trajectory = build_trajectory(tp, motion_start=y0, force_dim=setup.constraint.m)
     controller = build_controller(cp, trajectory)
     steps = int(round(pp["duration_s"] / pp["h_s"])) + 1
-    result = run_closed_loop(build_sampled_plant(pp, setup), controller, steps)  # the `engine`'s plant
+    plant = build_sampled_plant(pp, setup)  # the `engine`'s plant
+    return ScenarioLoop(params, setup, trajectory, controller, plant, steps)
+
+
+def simulate(name_or_path: str | Path, overrides: dict[str, dict[str, Any]] | None = None) -> RunResult:
+    """Run a scenario in process and return its time histories.
+
+    Raises what stopped the loop (ConvergenceError of eq (29), ValueError on a non-finite value, MuJoCo's
+    RuntimeError on bad accelerations) instead of returning a partial run.
+    """
+    loop = build_scenario(name_or_path, overrides)
+    pp, cp = loop.params["flexjoint_plant"], loop.params["flexjoint_controller"]
+    setup, trajectory, controller = loop.setup, loop.trajectory, loop.controller
+    result = run_closed_loop(loop.plant, controller, loop.steps)
     if result.error is not None:
         raise result.error
     if result.status != "ok":
