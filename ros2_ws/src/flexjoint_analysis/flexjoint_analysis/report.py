@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from flexjoint_analysis.report_mujoco import FIGURE_FILE as MUJOCO_FIGURE
+from flexjoint_analysis.report_mujoco import friction_runs, mujoco_pairs, mujoco_section, plot_pairs
 from flexjoint_analysis.report_sections import differences, study_section
 from flexjoint_analysis.report_tables import comparison_table, paper_table, run_records
 from flexjoint_analysis.report_template import g, mm, text
@@ -149,8 +151,13 @@ def _figure_lines(reports: list[ScenarioReport], results_dir: Path) -> list[str]
     return lines
 
 
-def render_report(reports: list[ScenarioReport], study: dict | None, results_dir: Path) -> str:
-    """The text of results/report.md."""
+def render_report(
+    reports: list[ScenarioReport],
+    study: dict | None,
+    results_dir: Path,
+    mujoco_friction: list[dict] | None = None,
+) -> str:
+    """The text of results/report.md; `mujoco_friction`: report_mujoco.friction_runs() for its section."""
     by = {r.name: r for r in reports}
     param_src = sorted(
         {
@@ -183,6 +190,7 @@ def render_report(reports: list[ScenarioReport], study: dict | None, results_dir
         "",
         *differences(by),
     ]
+    lines += mujoco_section(by, mujoco_friction, figure=(results_dir / MUJOCO_FIGURE).is_file())
     if study:
         lines += study_section(study, by)
     lines += [text("figures"), "", *_figure_lines(reports, results_dir)]
@@ -262,8 +270,13 @@ def main(argv: list[str] | None = None) -> int:
             from flexjoint_analysis.report_figures import plot_error_comparison
 
             plot_error_comparison([r.run for r in reports], results_dir / "comparison_errors.png")
+            plot_pairs({r.name: r for r in reports}, results_dir / MUJOCO_FIGURE)
         study = _load_or_run_study(results_dir, args.sampling_study)
-        (results_dir / "report.md").write_text(render_report(reports, study, results_dir))
+        friction = None
+        if mujoco_pairs({r.name: r for r in reports}):
+            print("report: MuJoCo with friction (in process) ...", flush=True)
+            friction = friction_runs()
+        (results_dir / "report.md").write_text(render_report(reports, study, results_dir, friction))
         print(f"report: wrote {results_dir / 'report.md'}")
     return 2 if failed or not reports else 0
 

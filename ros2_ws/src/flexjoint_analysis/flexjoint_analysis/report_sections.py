@@ -332,7 +332,9 @@ def differences(by: dict[str, ScenarioReport]) -> list[str]:
         out += [_deflections(defl, meic), ""]
     if by:
         out += _iterations(by, ideal)
-        out += [_drift(by), ""]
+    eq30 = {k: r for k, r in by.items() if r.params["flexjoint_plant"]["engine"] == "eq30"}
+    if eq30:  # the drift of eq (30)'s integrator; MuJoCo's g is its contact (report_mujoco)
+        out += [_drift(eq30), ""]
     if me is not None and mei is not None:
         out += [_integral(me, mei), ""]
     if by:
