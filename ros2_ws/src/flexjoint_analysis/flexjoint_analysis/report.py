@@ -10,6 +10,10 @@ paper states, and a paragraph for every difference, with the numbers of the bags
 template templates/report.md.in (report_template.py); report_sections.py computes what goes into it and
 report_tables.py the tables.
 
+With `mujoco_<name>` bags beside `<name>` bags (the same scenario on the MuJoCo plant) the report adds the
+MuJoCo section (report_mujoco.py: the pairs from the bags, a friction check run in process, and
+results/mujoco_vs_eq30.png).
+
 The sampling-time study (sampling_study.py, in-process runs) is read from results/sampling_study.json;
 `auto` runs it when that file is missing, `run` always, `skip` never.
 

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from flexjoint_analysis.run_data import RunData, RunTiming
+from flexjoint_core.run_result import RunResult
 
 __all__ = [
     "SETTLED_FROM_S",
@@ -57,12 +58,12 @@ SUMMARY_KEYS = (
 MODEL_ERROR_KEYS = ("mass_scale", "stiffness_scale", "rotor_inertia_scale")
 
 
-def position_error(run: RunData) -> np.ndarray:
-    """|y^d - y| [m] per sample (Euclidean norm over the motion coordinates)."""
+def position_error(run: RunResult) -> np.ndarray:
+    """|y^d - y| [m] per sample (Euclidean norm over the motion coordinates); a bag's or an in-process run."""
     return np.linalg.norm(run.y_desired - run.y, axis=1)
 
 
-def force_error(run: RunData) -> np.ndarray:
+def force_error(run: RunResult) -> np.ndarray:
     """|lambda^d - lambda| [N] per sample, lambda the plant's true contact force."""
     return np.linalg.norm(run.lambda_desired - run.contact_force, axis=1)
 
