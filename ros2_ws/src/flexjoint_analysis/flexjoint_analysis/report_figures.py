@@ -35,6 +35,8 @@ PAPER_FIGURES: dict[str, tuple[str, str, str | None]] = {
     "model_error_integral": ("Fig. 7", "Fig. 8", "Fig. 9"),
     "model_error_consistent": ("Fig. 4", "Fig. 5", "Fig. 6"),
     "model_error_integral_consistent": ("Fig. 7", "Fig. 8", "Fig. 9"),
+    "mujoco_ideal": ("Fig. 2", "Fig. 3", None),  # the paper's example on the MuJoCo plant
+    "mujoco_model_error": ("Fig. 4", "Fig. 5", "Fig. 6"),
 }
 FIGURE_FILES = {
     "position": "fig_position.png",
@@ -52,6 +54,8 @@ def _paper_ref(scenario: str, which: int) -> str:
         return "no figure in the paper"
     if scenario.endswith("_consistent"):
         return f"cf. paper {ref}, literal force source"
+    if scenario.startswith("mujoco_"):
+        return f"cf. paper {ref}, on MuJoCo"
     return f"cf. paper {ref}"
 
 

@@ -35,8 +35,9 @@ rclpy's executor does not sustain h = 1 ms on a small machine (ticks come late: 
 real time); lockstep is the mode that reproduces simulate().
 
 The initial held torque is the static one, K (psi_0 - theta_0). At the end it logs a summary and the
-process exits 0; if the simulation diverges (non-finite state, singular constraint) it stops there, logs
-`FAILED: ...` and exits 1. Timers run on the steady clock; the node's own ROS clock is not used.
+process exits 0; if the simulation diverges (non-finite state, singular constraint, MuJoCo's bad
+accelerations) it stops there, logs `FAILED: ...` and exits 1. Timers run on the steady clock; the
+node's own ROS clock is not used.
 
 Faults (docs/reliability.md):
 - A TorqueCommand with the wrong length or NaN/Inf is ignored and counted (the plant holds the last torque).
