@@ -195,3 +195,32 @@ def test_a_refused_override_is_one_config_error(override, pattern):
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+
+@pytest.mark.parametrize(
+    "override, pattern",
+    [
+        (
+            Parameter("trajectory.motion.segment_channels", value=[1.0, 2.0]),
+            r"^trajectory\.motion\.segment_channels: got \[1\.?0?, 2\.?0?\]; accepted: list of integers "
+            r".*\(an integer array parameter\)$",
+        ),
+        (
+            Parameter("trajectory.motion.segment_deltas", value=[1, 2]),
+            r"^trajectory\.motion\.segment_deltas: got \[1, 2\]; accepted: list of numbers .*"
+            r"\(a double array parameter\)$",
+        ),
+    ],
+)
+def test_an_array_parameter_of_the_wrong_element_type_names_its_ros_type(override, pattern):
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("fj_test_refuse_array", context=context, parameter_overrides=[override])
+        with pytest.raises(ConfigError, match=pattern) as info:
+            declare_and_validate(node, parameters.TRAJECTORY)
+        assert "\n" not in str(info.value)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -4,8 +4,10 @@
 
 For every results/<scenario>/bag (the five scenarios of the paper first, then any other) it reads the bag
 (run_data.load_run: the recorded messages, not an in-process run), writes results/<scenario>/summary.json
-(run_analysis.SUMMARY_KEYS) and the figures results/<scenario>/fig_*.png (the paper's Figs 2-9 and a log
-error plot), then results/comparison_errors.png and results/report.md: the comparison table, what the
+(run_analysis.SUMMARY_KEYS; a scenario with a general task, trajectory.kind `segments`, also `targets`:
+task_targets, the issue's targets after the force rise and whether each is met) and the figures
+results/<scenario>/fig_*.png (the paper's Figs 2-9 and a log error plot; task_figures for a general task),
+then results/comparison_errors.png and results/report.md: the comparison table, what the
 paper states, and a paragraph for every difference, with the numbers of the bags. The prose is the
 template templates/report.md.in (report_template.py); report_sections.py computes what goes into it and
 report_tables.py the tables.
@@ -48,6 +50,7 @@ from flexjoint_analysis.run_data import (
     run_timing,
     scenario_params,
 )
+from flexjoint_analysis.task_targets import has_task_targets, target_summary
 
 __all__ = ["PAPER_SCENARIOS", "ScenarioReport", "find_scenarios", "analyse_scenario", "render_report", "main"]
 
@@ -93,7 +96,10 @@ def analyse_scenario(
     params, params_source = scenario_params(run, config_dir)
     timing = run_timing(results_dir, run)
     violation = constraint_violation(run, params)
+    targets = target_summary(run, params, violation) if has_task_targets(params) else None
     summary = summarize(run, params, timing, violation)
+    if targets is not None:  # a general task (issue 15): its targets after the initial transient
+        summary["targets"] = targets
     out_dir = Path(results_dir) / scenario
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cp = params["flexjoint_controller"]
@@ -107,7 +113,11 @@ def analyse_scenario(
         iterations=iteration_statistics(run, cp["tolerance"], cp["h_s"]),
         static=static_prediction(params, run.theta[-1], run.contact_force[-1], float(run.t[-1])),
     )
-    if figures:
+    if figures and targets is not None:
+        from flexjoint_analysis.task_figures import task_figures
+
+        report.figures = dict(task_figures(run, out_dir, targets))
+    elif figures:
         from flexjoint_analysis.report_figures import scenario_figures
 
         report.figures = dict(scenario_figures(run, out_dir))

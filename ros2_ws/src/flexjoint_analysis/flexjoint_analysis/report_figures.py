@@ -156,14 +156,14 @@ def plot_force(run: RunData, path: Path) -> Path:
 
 
 def plot_torque(run: RunData, path: Path) -> Path:
-    """Applied torques T1..Tn (the paper's Figs 6, 9)."""
+    """Applied torques T1..Tn (the paper's Figs 6, 9; any n)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for i in range(run.torque.shape[1]):
-        ax.plot(run.t, run.torque[:, i], color=_COLORS[i], lw=1.3, label=f"$T_{i + 1}$")
+        ax.plot(run.t, run.torque[:, i], color=f"C{i % 10}", lw=1.3, label=f"$T_{i + 1}$")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("joint torque T [N m]")
     _title(ax, run, "control torques", 2)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper right", fontsize=8, ncols=2 if run.torque.shape[1] > 4 else 1)
     ax.grid(alpha=0.3)
     return _save(fig, path)
 

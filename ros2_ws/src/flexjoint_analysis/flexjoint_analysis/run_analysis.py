@@ -58,8 +58,12 @@ MODEL_ERROR_KEYS = ("mass_scale", "stiffness_scale", "rotor_inertia_scale")
 
 
 def position_error(run: RunData) -> np.ndarray:
-    """|y^d - y| [m] per sample (Euclidean norm over the motion coordinates)."""
-    return np.linalg.norm(run.y_desired - run.y, axis=1)
+    """|y^d - y| [m] per sample (Euclidean norm over the motion coordinates; over the plane coordinates
+    only when the run names its task rows, run.meta["task_rows"]: task_targets.annotate)."""
+    error = run.y_desired - run.y
+    if "task_rows" in run.meta:
+        error = error[:, np.array(run.meta["task_rows"]) == "plane"]
+    return np.linalg.norm(error, axis=1)
 
 
 def force_error(run: RunData) -> np.ndarray:

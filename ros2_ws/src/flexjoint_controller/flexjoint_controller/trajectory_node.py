@@ -1,9 +1,13 @@
 """Node `flexjoint_trajectory`: the desired hybrid trajectory (section 4 of the paper).
 
 Publishes /flexjoint/trajectory (flexjoint_msgs/HybridTrajectory) once, latched (RELIABLE, TRANSIENT_LOCAL,
-depth 1), with channels y1, y2 (the motion coordinates along the surface [m]) and lambda (the contact force
-[N]), segment times relative to t = 0. It is not on the loop: the controller, which holds this trajectory,
-publishes /flexjoint/reference per sample (so no third process reacts to every state). Parameters:
+depth 1), with channels y1 .. y(n-m) (the motion coordinates: along the surface [m], orientation [1],
+joints [rad]) and lambda (the contact force [N]; lambda1 .. lambdam for m > 1), segment times relative to
+t = 0. For trajectory.kind `segments` a NaN trajectory.motion.start_values entry is that coordinate at the
+initial pose, so the node builds the robot and the surface (the COMMON parameters robot.*,
+initial_pose_deg, constraint.*, task.*) as the plant does; a bad one exits 2 naming it. It is not on
+the loop: the controller, which holds this trajectory, publishes /flexjoint/reference per sample (so no
+third process reacts to every state). Parameters:
 flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
 `trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory.trajectory_from_dict schema:
 `motion:` and `force:` lists of `{name, segments: [{kind: constant|cycloidal, start_time_s, duration_s,
@@ -21,12 +25,12 @@ from rclpy.node import Node
 
 from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
-from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.assembly import build_trajectory, trajectory_start
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.trajectory import HybridTrajectory, trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
-from flexjoint_ros.parameters import declare_and_validate, node_config_error
+from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
 
 NODE_NAME = "flexjoint_trajectory"
 
@@ -54,10 +58,7 @@ class TrajectoryNode(Node):
         if p["trajectory.segments_path"]:
             self.trajectory = load_segments(p["trajectory.segments_path"])
         else:
-            try:
-                self.trajectory = build_trajectory(p)
-            except ConfigError as exc:
-                raise node_config_error(exc) from None
+            self.trajectory = self._build_trajectory(p)
         motion_names, force_names = channel_names(self.trajectory.motion_dim, self.trajectory.force_dim)
         self.trajectory_msg = conversions.trajectory_to_msg(
             self.trajectory, motion_names=motion_names, force_names=force_names
@@ -68,6 +69,19 @@ class TrajectoryNode(Node):
             f"published the trajectory: motion {list(motion_names)}, force {list(force_names)}, "
             f"end {self.trajectory.end_time_s:g} s"
         )
+
+
+    def _build_trajectory(self, p: dict[str, Any]) -> HybridTrajectory:
+        """build_trajectory of the parameters; for `segments` with what simulate() gives it: y0 at the
+        initial pose (for NaN start values) and m force channels (assembly.trajectory_start)."""
+        try:
+            if p["trajectory.kind"] != "segments":
+                return build_trajectory(p)
+            robot = build_robot(p)  # bad robot files: named in the node's parameters (robot_config_error)
+            y0, m = trajectory_start(p, robot)
+            return build_trajectory(p, motion_start=y0, force_dim=m)
+        except ConfigError as exc:
+            raise node_config_error(exc, p) from None
 
 
 def load_segments(path: str) -> HybridTrajectory:

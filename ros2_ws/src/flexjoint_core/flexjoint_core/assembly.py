@@ -45,6 +45,7 @@ __all__ = [
     "locked_joints",
     "motion_start",
     "robot_files",
+    "trajectory_start",
 ]
 
 
@@ -144,6 +145,17 @@ def motion_start(task, robot: RobotModel, theta0: np.ndarray) -> np.ndarray:
     """y at the initial pose (at rest): the value a NaN `trajectory.motion.start_values` entry takes."""
     kin0 = robot.point_kinematics(theta0, np.zeros(robot.n))
     return task.evaluate(kin0, 0.0, MapTerms.empty(task.dim, robot.n)).value.copy()
+
+
+def trajectory_start(params: dict[str, Any], robot: RobotModel | None = None) -> tuple[np.ndarray, int]:
+    """(y0, m) that build_trajectory takes for `segments`: y0 = motion_start at the initial pose of the robot
+    of `params` (robot.*, initial_pose_deg, constraint.*, task.*: the COMMON table), m the constraint's rows.
+    The same values simulate() takes from the plant's setup (the same robot files and pose: the plant's
+    true robot, no model error). `robot`: build_robot(params) built already, else built here."""
+    robot = build_robot(params) if robot is None else robot
+    theta0 = initial_pose(params, robot)
+    constraint, task = build_surface(params, robot, theta0)
+    return motion_start(task, robot, theta0), constraint.m
 
 
 def build_trajectory(

@@ -311,7 +311,9 @@ def _channel_specs(kind: str, unit: str, start_default: list[float], start_doc: 
     )
 
 
-TRAJECTORY = (
+# the trajectory node also reads COMMON: a NaN trajectory.motion.start_values entry is the task coordinate at
+# the initial pose (assembly.trajectory_start), and the segments have one force channel per constraint
+TRAJECTORY = COMMON + (
     _p(
         "trajectory.kind",
         "paper",
@@ -335,8 +337,6 @@ TRAJECTORY = (
     ),
     _p("trajectory.travel_m", [0.5, -0.5], "cycloidal travel of each y [m]", lo=-100.0, hi=100.0),
     _p("trajectory.force_n", 50.0, "contact force plateau [N]", lo=-1e5, hi=1e5),
-    _p("h_s", 0.001, "the scenario's sample period [s] (the controller publishes /flexjoint/reference)",
-       lo=0.0, lo_open=True, hi=0.1),
     _p("duration_s", 1.0, "the scenario's simulated time [s] (the reference ends with the plant's run)",
        lo=0.0, lo_open=True, hi=3600.0),
 )

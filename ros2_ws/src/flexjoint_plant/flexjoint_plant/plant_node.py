@@ -10,7 +10,8 @@ the others go out while the controller computes):
   /clock                     rosgraph_msgs/Clock          simulation time t_k = k h
   /joint_states              sensor_msgs/JointState       link side theta, theta_dot; URDF joint names
   /flexjoint/contact_wrench  geometry_msgs/WrenchStamped  lambda n in `world`: the force the end effector
-                                                          applies to the surface (n the plane's unit normal);
+                                                          applies to the surface (n the surface's unit
+                                                          normal at the end point; sum_j lambda_j n_j);
                                                           for the bag and viewers
 
 and holds the torque of /flexjoint/torque (flexjoint_msgs/TorqueCommand) over [t_k, t_{k+1}]. QoS of all of
@@ -86,6 +87,7 @@ from sensor_msgs.msg import JointState
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.command_guard import Verdict
+from flexjoint_core.contact_wrench import ContactWrench
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
@@ -129,7 +131,7 @@ class PlantNode(Node):
         self._plant = setup.plant
         self._state = setup.state0
         self._robot = setup.robot
-        self._normal = np.array(setup.constraint.normal, dtype=float)
+        self._wrench = ContactWrench(setup.constraint)  # sum_j lambda_j n_j at the end point
         self._n, self._m = setup.robot.n, setup.constraint.m
         self._h = p["h_s"]
         self.steps = int(round(p["duration_s"] / self._h)) + 1
@@ -318,7 +320,9 @@ class PlantNode(Node):
             self._state_pub.publish(state_msg)  # first: the controller steps on it alone
         self._clock_pub.publish(conversions.clock_msg(t_ns, self._clock_msg))
         self._joint_pub.publish(conversions.joint_state_msg(t_ns, s.theta, s.theta_dot, out=self._joint_msg))
-        self._wrench_pub.publish(conversions.contact_wrench_msg(t_ns, self._normal, lam, self._wrench_msg))
+        x = self._robot.end_point(s.theta) if self._wrench.needs_end_point else None  # planes: constant n
+        force = self._wrench.force_n(x, s.t_s, lam)
+        self._wrench_pub.publish(conversions.force_wrench_msg(t_ns, force, self._wrench_msg))
         if k > 0 and (k % self._progress_every == 0 or k == self.steps - 1):
             wall = time.perf_counter() - self._wall0
             self.get_logger().info(

@@ -140,12 +140,19 @@ def contact_wrench_msg(
 ) -> WrenchStamped:
     """The force the end effector applies to the surface, lambda n [N] in `world` (n the plane's unit normal);
     zero torque. contact_force is lambda (m = 1)."""
+    lam = float(contact_force[0])
+    force = (lam * float(normal[0]), lam * float(normal[1]), lam * float(normal[2]))
+    return force_wrench_msg(t_ns, force, out)
+
+
+def force_wrench_msg(t_ns: int, force_n, out: WrenchStamped | None = None) -> WrenchStamped:
+    """A pure force (3,) [N] in `world` (e.g. flexjoint_core.contact_wrench: sum_j lambda_j n_j), zero
+    torque."""
     out = WrenchStamped() if out is None else out
     set_stamp(out.header.stamp, t_ns)
     out.header.frame_id = WORLD_FRAME
-    lam = float(contact_force[0])
     f = out.wrench.force
-    f.x, f.y, f.z = (lam * float(normal[0]), lam * float(normal[1]), lam * float(normal[2]))
+    f.x, f.y, f.z = float(force_n[0]), float(force_n[1]), float(force_n[2])
     return out
 
 

@@ -151,7 +151,8 @@ def declare_and_validate(node: Node, table: tuple[parameters.ParamSpec, ...]) ->
             given = _override_value(node, spec.name)
             accepted = spec.accepted
             if isinstance(exc, InvalidParameterTypeException) or type(given) is not type(spec.default):
-                accepted += f" (a {_ros_type_name(spec.default)} parameter"
+                ros_type = _ros_type_name(spec.default)
+                accepted += f" ({'an' if ros_type[0] in 'aeiou' else 'a'} {ros_type} parameter"
                 if isinstance(spec.default, float) and isinstance(given, int):
                     accepted += f": write {given}.0, not {given}"
                 accepted += ")"
@@ -177,4 +178,8 @@ def _ros_type_name(default: Any) -> str:
         return "string"
     if isinstance(default, list) and default and isinstance(default[0], str):
         return "string array"
+    if isinstance(default, list) and default and isinstance(default[0], bool):
+        return "bool array"
+    if isinstance(default, list) and default and isinstance(default[0], int):
+        return "integer array"
     return "double array"
