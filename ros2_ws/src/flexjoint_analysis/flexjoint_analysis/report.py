@@ -12,7 +12,8 @@ paper states, and a paragraph for every difference, with the numbers of the bags
 template templates/report.md.in (report_template.py); report_sections.py computes what goes into it and
 report_tables.py the tables.
 
-The sampling-time study (sampling_study.py, in-process runs) is read from results/sampling_study.json;
+The sampling-time study (sampling_study.py, in-process runs of the paper's 3R; only when a paper scenario is
+reported) is read from results/sampling_study.json;
 `auto` runs it when that file is missing, `run` always, `skip` never.
 
 Exit status: 0; 2 if a scenario could not be reported (the reason on stderr, e.g. a bag without
@@ -99,7 +100,10 @@ def analyse_scenario(
     targets = target_summary(run, params, violation) if has_task_targets(params) else None
     summary = summarize(run, params, timing, violation)
     if targets is not None:  # a general task (issue 15): its targets after the initial transient
+        from flexjoint_analysis.bag_vs_simulate import check
+
         summary["targets"] = targets
+        summary["bag_equals_simulate"] = check(run, scenario)  # the lockstep run: bit for bit
     out_dir = Path(results_dir) / scenario
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cp = params["flexjoint_controller"]
@@ -159,8 +163,72 @@ def _figure_lines(reports: list[ScenarioReport], results_dir: Path) -> list[str]
     return lines
 
 
+_TARGET_LABELS = {
+    "position_error_mm": "position error [mm]",
+    "orientation_error_deg": "orientation error [deg]",
+    "force_error_n": "force error [N]",
+    "constraint_violation_m": "abs(g) [m]",
+    "torque_step_ratio": "torque step at boundaries / elsewhere",
+}
+
+
+def _target_cell(figure: dict[str, Any]) -> str:
+    verdict = "n/a" if figure["met"] is None else ("met" if figure["met"] else "NOT met")
+    return verdict if figure["max"] is None else f"{g(figure['max'])} (≤ {figure['limit']:g}: {verdict})"
+
+
+def _equal_cell(check: dict[str, Any]) -> str:
+    return "yes" if check["equal"] else f"NO ({', '.join(check['differing'])})"
+
+
+def _task_lines(tasks: list[ScenarioReport], results_dir: Path) -> list[str]:
+    """The section of the scenarios with a general task: their targets (task_targets) and figures."""
+    targets = [r.summary["targets"] for r in tasks]
+    rows = [
+        ("joints n / task rows", [f"{r.run.theta.shape[1]} / {', '.join(t['task_rows'])}"
+                                  for r, t in zip(tasks, targets, strict=True)]),
+        ("window", [t["window"] for t in targets]),
+        *((label, [_target_cell(t["figures"][k]) for t in targets]) for k, label in _TARGET_LABELS.items()),
+        ("iterations of (29): max / histogram",
+         [f"{t['iterations_29']['max']} / {t['iterations_29']['histogram']}" for t in targets]),
+        ("all targets met", ["yes" if t["all_met"] else "NO" for t in targets]),
+        ("bag == simulate() bit for bit", [_equal_cell(r.summary["bag_equals_simulate"]) for r in tasks]),
+    ]
+    lines = [
+        "## Scenarios with a general task (robots from the params file)",
+        "",
+        "Maxima over the window after the initial transient (t ≥ the end of the force rise; the desired "
+        "motion starts at the measured pose), from the bags, against the targets of project issue 15 "
+        "(module task_targets; summary.json `targets`). `bag == simulate()`: the recorded run against the "
+        "in-process simulate() of the same scenario, every sample of θ, θ', ψ, ψ', λ, T, y and the force "
+        "fed back compared as float64 (summary.json `bag_equals_simulate`).",
+        "",
+        "| quantity | " + " | ".join(f"`{r.name}`" for r in tasks) + " |",
+        "|---|" + "---|" * len(tasks),
+        *(f"| {label} | " + " | ".join(cells) + " |" for label, cells in rows),
+        "",
+        "Figures: the tool tip's plane coordinates with their errors and the orientation and joint "
+        "coordinate errors (cf. the paper's Fig. 2), the contact force (Fig. 3), the torques of the n "
+        "joints, and the targets' errors on log scales with the iterations of (29).",
+        "",
+    ]
+    return lines + _figure_lines(tasks, results_dir)
+
+
 def render_report(reports: list[ScenarioReport], study: dict | None, results_dir: Path) -> str:
-    """The text of results/report.md."""
+    """The text of results/report.md: the paper's scenarios, then those with a general task
+    (summary `targets`), then the run records of all."""
+    tasks = [r for r in reports if "targets" in r.summary]
+    paper = [r for r in reports if "targets" not in r.summary]
+    lines = _paper_lines(paper, study, results_dir) if paper else ["# flexjoint: recorded runs", ""]
+    if tasks:
+        lines += _task_lines(tasks, results_dir)
+    lines += [text("heading_records"), "", *run_records(reports), ""]
+    return "\n".join(lines)
+
+
+def _paper_lines(reports: list[ScenarioReport], study: dict | None, results_dir: Path) -> list[str]:
+    """The report on the paper's scenarios (templates/report.md.in)."""
     by = {r.name: r for r in reports}
     param_src = sorted(
         {
@@ -196,8 +264,7 @@ def render_report(reports: list[ScenarioReport], study: dict | None, results_dir
     if study:
         lines += study_section(study, by)
     lines += [text("figures"), "", *_figure_lines(reports, results_dir)]
-    lines += [text("heading_records"), "", *run_records(reports), ""]
-    return "\n".join(lines)
+    return lines
 
 
 # ------------------------------------------------------------------------------------------ entry point
@@ -272,7 +339,9 @@ def main(argv: list[str] | None = None) -> int:
             from flexjoint_analysis.report_figures import plot_error_comparison
 
             plot_error_comparison([r.run for r in reports], results_dir / "comparison_errors.png")
-        study = _load_or_run_study(results_dir, args.sampling_study)
+        # the sampling-time study is the paper's (its 3R): only with a paper scenario in the report
+        paper = any("targets" not in r.summary for r in reports)
+        study = _load_or_run_study(results_dir, args.sampling_study) if paper else None
         (results_dir / "report.md").write_text(render_report(reports, study, results_dir))
         print(f"report: wrote {results_dir / 'report.md'}")
     return 2 if failed or not reports else 0

@@ -17,7 +17,7 @@
     constraint.offset_m: .nan             # the table through the initial tool tip
     task.coordinates: [plane, orientation, joints]
     task.plane_basis: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0]   # y_0 = x, y_1 = y of the tool tip [m]
-    task.orientation.components: [x, y, z]             # tilt about x, y and turn about the tool axis
+    task.orientation.components: ["x", "y", "z"]           # tilt about x, y and turn about the tool axis
     task.orientation.reference_rpy_deg: [.nan]         # the initial tool orientation
     task.joints: [panda_joint3]
     duration_s: 1.6
