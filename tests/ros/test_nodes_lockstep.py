@@ -1,9 +1,12 @@
 """The plant, controller and trajectory nodes in one process (one executor, real DDS, lockstep) against the
 in-process reference `simulate()`; the trajectory message round trip; refused parameters (as subprocesses).
 
-Agreement: the ROS run performs the same floating-point operations in the same order as simulate() (the
-messages carry float64 exactly, t_k = k h on both sides, lambda = n . (lambda n) is exact for n = e_x), so
-theta, psi, torque and contact force agree to RTOL = 1e-12 relative (measured: bitwise equal).
+Lockstep runs (LOCKSTEP): the paper's example `ideal` and `panda_table` (a robot from the params file:
+7 joints, fingers locked, plane + orientation + joint task; its trajectory node builds the NaN start values
+from the pose), shortened to DURATION_S. Agreement: the ROS run performs the same floating-point operations
+in the same order as simulate() (the messages carry float64 exactly, t_k = k h on both sides, lambda =
+n . (lambda n) is exact for a unit axis n), so theta, psi, torque, y and contact force are equal bit for
+bit (asserted; RTOL = 1e-12 relative is checked first, for a readable message).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.assembly import build_trajectory, trajectory_start
 from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
@@ -38,10 +41,19 @@ ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
 
-def _overrides():
+# the lockstep runs: the paper's example, and a robot from the params file (7 joints, fingers locked, the
+# tool pressing on a table at a fixed orientation; motion segments shortened from 0.2 s + 1.0 s so that the
+# 0.2 m trace completes within the run: the segments and NaN start values go through the trajectory node)
+LOCKSTEP = {
+    "ideal": {},
+    "panda_table": {"trajectory.motion.segment_durations_s": [0.1, 0.15]},
+}
+
+
+def _overrides(scenario: str = SCENARIO):
     return {
         "flexjoint_plant": {"duration_s": DURATION_S},
-        "flexjoint_trajectory": {"duration_s": DURATION_S},
+        "flexjoint_trajectory": {"duration_s": DURATION_S, **LOCKSTEP[scenario]},
     }
 
 
@@ -208,16 +220,19 @@ def test_realtime_mode_runs_on_the_wall_clock():
         rclpy.try_shutdown(context=context)
 
 
-@pytest.fixture(scope="module")
-def lockstep_run():
-    """Run the three nodes on the scenario file with duration_s overridden; collect every sample."""
+@pytest.fixture(scope="module", params=sorted(LOCKSTEP))
+def lockstep_run(request):
+    """Run the three nodes on the scenario file with duration_s (and the trajectory node's LOCKSTEP
+    parameters) overridden; collect every sample."""
+    scenario = request.param
     context = rclpy.Context()
     rclpy.init(context=context)
     nodes = []
     executor = SingleThreadedExecutor(context=context)
     try:
-        params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
+        params_file = ["--ros-args", "--params-file", str(scenario_path(scenario))]
         duration = [Parameter("duration_s", value=DURATION_S)]
+        trajectory_only = [Parameter(k, value=v) for k, v in LOCKSTEP[scenario].items()]
         got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench", "ref")}
         collector = rclpy.create_node("fj_test_collector", context=context)
         for msg_type, topic, key in (
@@ -236,7 +251,9 @@ def lockstep_run():
             topics.LOOP_QOS,
         )
         nodes.append(collector)
-        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=duration, context=context)
+        trajectory = TrajectoryNode(
+            cli_args=params_file, parameter_overrides=duration + trajectory_only, context=context
+        )
         controller = ControllerNode(cli_args=params_file, context=context)
         nodes += [trajectory, controller]
         for node in nodes:
@@ -255,7 +272,7 @@ def lockstep_run():
         n_samples = plant.steps
         keys = ("state", "torque", "cs", "ref")
         _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), WAIT_S)
-        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples}
+        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples, "scenario": scenario}
     finally:
         executor.shutdown()
         for node in nodes:
@@ -278,8 +295,8 @@ def test_lockstep_run_is_complete(lockstep_run):
 
 
 def test_lockstep_matches_simulate(lockstep_run):
-    got, steps = lockstep_run["got"], lockstep_run["steps"]
-    ref = simulate(SCENARIO, _overrides())
+    got, steps, scenario = lockstep_run["got"], lockstep_run["steps"], lockstep_run["scenario"]
+    ref = simulate(scenario, _overrides(scenario))
     assert ref.theta.shape[0] == steps
     states = [got["state"][k] for k in range(steps)]
     ros = {
@@ -289,29 +306,37 @@ def test_lockstep_matches_simulate(lockstep_run):
         "contact_force": np.array([s.contact_force for s in states]),
         "torque": np.array([got["torque"][k].torque for k in range(steps)]),
         "lambda_used": np.array([got["cs"][k].lambda_used for k in range(steps)]),
+        "y": np.array([got["cs"][k].y for k in range(steps)]),
     }
     worst = {}
     for name, values in ros.items():
         expected = getattr(ref, name)
-        scale = np.max(np.abs(expected))
-        worst[name] = float(np.max(np.abs(values - expected)) / scale)
-        np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * scale, err_msg=name)
-    print(f"\nmax |ROS - simulate| / max |simulate|: {worst}")
-    # the wrench carries the same force along the plane normal (1, 0, 0), stamped like the state
-    n = np.array([1.0, 0.0, 0.0])
+        worst[name] = float(np.max(np.abs(values - expected)) / np.max(np.abs(expected)))
+        np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * np.max(np.abs(expected)),
+                                   err_msg=name)
+    print(f"\n{scenario}: max |ROS - simulate| / max |simulate|: {worst}")
+    assert all(np.array_equal(values, getattr(ref, name)) for name, values in ros.items()), worst
+    # the wrench carries lambda n along the plane's normal, stamped like the state
+    n = np.array(load_params(scenario)["flexjoint_plant"]["constraint.normal"])
+    n = n / np.linalg.norm(n)
     for k, state in enumerate(states):
         wrench = got["wrench"][conversions.stamp_ns(state.header.stamp)]
         assert wrench.header.frame_id == "world"
         assert conversions.normal_force(wrench, n)[0] == ref.contact_force[k, 0]
-        assert (wrench.wrench.force.y, wrench.wrench.force.z) == (0.0, 0.0)
+        f = wrench.wrench.force
+        assert [f.x, f.y, f.z] == (ref.contact_force[k, 0] * n).tolist()
     # stamps are t_k = k h
     assert [conversions.stamp_ns(s.header.stamp) for s in states] == [k * 1_000_000 for k in range(steps)]
 
 
 def test_reference_is_the_trajectory_at_the_state_times(lockstep_run):
-    got, steps = lockstep_run["got"], lockstep_run["steps"]
-    traj = build_trajectory(load_params(SCENARIO, _overrides())["flexjoint_trajectory"])
-    for k in (0, 1, 49, 50, 51, steps // 2, steps - 1):
+    got, steps, scenario = lockstep_run["got"], lockstep_run["steps"], lockstep_run["scenario"]
+    tp = load_params(scenario, _overrides(scenario))["flexjoint_trajectory"]
+    y0, m = trajectory_start(tp)  # the pose's coordinates for NaN start values (segments), as simulate()
+    traj = build_trajectory(tp, motion_start=y0, force_dim=m)
+    if scenario != "ideal":  # segments with NaN start values: the desired motion starts at the pose
+        assert list(got["ref"][0].y_desired) == y0.tolist()
+    for k in (0, 1, 49, 50, 51, 100, 101, steps // 2, steps - 1):
         msg = got["ref"][k]
         yd = traj.motion_derivatives(k * 0.001)
         ld = traj.force_derivatives(k * 0.001)
