@@ -389,15 +389,29 @@ BAD_PARAMETERS = [
      "gains.alpha_rad_s"),
     ("flexjoint_controller", "trajectory_node", "flexjoint_trajectory:trajectory.t_s:=0.0", "trajectory.t_s"),
 ]
+# the trajectory node of a robot scenario builds the robot and the task (NaN start values from the pose)
+ROBOT_BAD_PARAMETERS = [
+    ("flexjoint_controller", "trajectory_node", f"flexjoint_trajectory:{assignment}", name)
+    for assignment, name in (
+        ('task.joints:=["panda_joint9"]', "task.joints"),
+        ("robot.end_effector_frame:=no_such_frame", "robot.end_effector_frame"),
+        ('robot.locked_joints:=["finger"]', "robot.locked_joints"),
+        ('task.coordinates:=["plane","orientation"]', "task.coordinates"),  # 5 coordinates, n - m = 6
+        ("initial_pose_deg:=[0.0,10.0]", "initial_pose_deg"),
+        ("trajectory.motion.start_values:=[0.1,0.2]", "trajectory.motion.start_values"),
+    )
+]
 
 
 def test_a_refused_parameter_exits_2_with_one_line_naming_it():
     """The installed executables, started like `ros2 run`, all at once (each takes ~1 s to start)."""
     env = dict(os.environ)
     procs = []
-    for pkg, exe, assignment, name in BAD_PARAMETERS:
+    cases = [(SCENARIO, *case) for case in BAD_PARAMETERS]
+    cases += [("panda_table", *case) for case in ROBOT_BAD_PARAMETERS]
+    for scenario, pkg, exe, assignment, name in cases:
         cmd = [str(INSTALL / pkg / "lib" / pkg / exe), "--ros-args", "--params-file",
-               str(scenario_path(SCENARIO)), "-p", assignment]
+               str(scenario_path(scenario)), "-p", assignment]
         procs.append((assignment, name, exe, subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
     try:
