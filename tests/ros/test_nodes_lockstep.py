@@ -1,12 +1,12 @@
 """The plant, controller and trajectory nodes in one process (one executor, real DDS, lockstep) against the
 in-process reference `simulate()`; the trajectory message round trip; refused parameters (as subprocesses).
 
-Lockstep runs (LOCKSTEP): the paper's example `ideal` and `panda_table` (a robot from the params file:
-7 joints, fingers locked, plane + orientation + joint task; its trajectory node builds the NaN start values
-from the pose), shortened to DURATION_S. Agreement: the ROS run performs the same floating-point operations
-in the same order as simulate() (the messages carry float64 exactly, t_k = k h on both sides, lambda =
-n . (lambda n) is exact for a unit axis n), so theta, psi, torque, y and contact force are equal bit for
-bit (asserted; RTOL = 1e-12 relative is checked first, for a readable message).
+Lockstep runs (LOCKSTEP): the paper's example `ideal`, `panda_table` (a robot from the params file: 7
+joints, fingers locked, plane + orientation + joint task; its trajectory node builds the NaN start values
+from the pose) and ur5_table on a sphere (the wrench along the sphere's normal), shortened to DURATION_S.
+Agreement: the ROS run performs the same floating-point operations in the same order as simulate() (the
+messages carry float64 exactly, t_k = k h on both sides), so theta, psi, torque, y and contact force are
+equal bit for bit (asserted; RTOL = 1e-12 relative is checked first, for a readable message).
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.assembly import build_trajectory, trajectory_start
+from flexjoint_core.assembly import build_plant, build_trajectory, trajectory_start
+from flexjoint_core.contact_wrench import ContactWrench
 from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
@@ -41,20 +42,37 @@ ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
 
-# the lockstep runs: the paper's example, and a robot from the params file (7 joints, fingers locked, the
-# tool pressing on a table at a fixed orientation; motion segments shortened from 0.2 s + 1.0 s so that the
-# 0.2 m trace completes within the run: the segments and NaN start values go through the trajectory node)
+# the lockstep runs: case -> (scenario, {node or "/**": {parameter: value}}) beyond duration_s = DURATION_S.
+# The paper's example; a robot from the params file (7 joints, fingers locked, the tool pressing on a table
+# at a fixed orientation; motion segments shortened from 0.2 s + 1.0 s so that the 0.2 m trace completes
+# within the run: the segments and NaN start values go through the trajectory node); the UR5 on a sphere
+# (the contact wrench along the sphere's normal at the end point).
+SHORT_MOTION = {"flexjoint_trajectory": {"trajectory.motion.segment_durations_s": [0.1, 0.15]}}
+SPHERE = {"constraint.type": "sphere", "constraint.center_m": [0.6, 0.1, -0.3]}
 LOCKSTEP = {
-    "ideal": {},
-    "panda_table": {"trajectory.motion.segment_durations_s": [0.1, 0.15]},
+    "ideal": ("ideal", {}),
+    "panda_table": ("panda_table", SHORT_MOTION),
+    "ur5_sphere": ("ur5_table", SHORT_MOTION | {"/**": SPHERE}),
 }
 
 
-def _overrides(scenario: str = SCENARIO):
-    return {
+def _overrides(case: str = SCENARIO) -> dict[str, dict]:
+    """The case's overrides as simulation.load_params takes them."""
+    _, extra = LOCKSTEP[case]
+    out: dict[str, dict] = {
         "flexjoint_plant": {"duration_s": DURATION_S},
-        "flexjoint_trajectory": {"duration_s": DURATION_S, **LOCKSTEP[scenario]},
+        "flexjoint_trajectory": {"duration_s": DURATION_S},
     }
+    for node, values in extra.items():
+        out[node] = out.get(node, {}) | values
+    return out
+
+
+def _node_overrides(case: str, node: str) -> list[Parameter]:
+    """ROS parameter overrides of one node for a case (duration_s, "/**" and the node's own)."""
+    values = {k: v for k, v in _overrides(case).get(node, {}).items()}
+    values |= LOCKSTEP[case][1].get("/**", {})
+    return [Parameter(k, value=v) for k, v in values.items()]
 
 
 def _spin_until(executor, predicate, timeout_s: float) -> bool:
@@ -224,15 +242,14 @@ def test_realtime_mode_runs_on_the_wall_clock():
 def lockstep_run(request):
     """Run the three nodes on the scenario file with duration_s (and the trajectory node's LOCKSTEP
     parameters) overridden; collect every sample."""
-    scenario = request.param
+    case = request.param
+    scenario = LOCKSTEP[case][0]
     context = rclpy.Context()
     rclpy.init(context=context)
     nodes = []
     executor = SingleThreadedExecutor(context=context)
     try:
         params_file = ["--ros-args", "--params-file", str(scenario_path(scenario))]
-        duration = [Parameter("duration_s", value=DURATION_S)]
-        trajectory_only = [Parameter(k, value=v) for k, v in LOCKSTEP[scenario].items()]
         got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench", "ref")}
         collector = rclpy.create_node("fj_test_collector", context=context)
         for msg_type, topic, key in (
@@ -252,9 +269,13 @@ def lockstep_run(request):
         )
         nodes.append(collector)
         trajectory = TrajectoryNode(
-            cli_args=params_file, parameter_overrides=duration + trajectory_only, context=context
+            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_trajectory"),
+            context=context,
         )
-        controller = ControllerNode(cli_args=params_file, context=context)
+        controller = ControllerNode(
+            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_controller"),
+            context=context,
+        )
         nodes += [trajectory, controller]
         for node in nodes:
             executor.add_node(node)
@@ -262,7 +283,8 @@ def lockstep_run(request):
         assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S), "no trajectory"
         plant = PlantNode(
             cli_args=params_file,
-            parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
+            parameter_overrides=_node_overrides(case, "flexjoint_plant")
+            + [Parameter("wait_for_subscribers", value=1)],
             context=context,
         )
         nodes.append(plant)
@@ -272,7 +294,7 @@ def lockstep_run(request):
         n_samples = plant.steps
         keys = ("state", "torque", "cs", "ref")
         _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), WAIT_S)
-        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples, "scenario": scenario}
+        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples, "case": case}
     finally:
         executor.shutdown()
         for node in nodes:
@@ -295,8 +317,9 @@ def test_lockstep_run_is_complete(lockstep_run):
 
 
 def test_lockstep_matches_simulate(lockstep_run):
-    got, steps, scenario = lockstep_run["got"], lockstep_run["steps"], lockstep_run["scenario"]
-    ref = simulate(scenario, _overrides(scenario))
+    got, steps, case = lockstep_run["got"], lockstep_run["steps"], lockstep_run["case"]
+    scenario = LOCKSTEP[case][0]
+    ref = simulate(scenario, _overrides(case))
     assert ref.theta.shape[0] == steps
     states = [got["state"][k] for k in range(steps)]
     ros = {
@@ -314,24 +337,27 @@ def test_lockstep_matches_simulate(lockstep_run):
         worst[name] = float(np.max(np.abs(values - expected)) / np.max(np.abs(expected)))
         np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * np.max(np.abs(expected)),
                                    err_msg=name)
-    print(f"\n{scenario}: max |ROS - simulate| / max |simulate|: {worst}")
+    print(f"\n{case}: max |ROS - simulate| / max |simulate|: {worst}")
     assert all(np.array_equal(values, getattr(ref, name)) for name, values in ros.items()), worst
-    # the wrench carries lambda n along the plane's normal, stamped like the state
-    n = np.array(load_params(scenario)["flexjoint_plant"]["constraint.normal"])
-    n = n / np.linalg.norm(n)
+    # the wrench is lambda n, n the surface's unit normal at the end point, stamped like the state
+    setup = build_plant(load_params(scenario, _overrides(case))["flexjoint_plant"])
+    normals = ContactWrench(setup.constraint)
     for k, state in enumerate(states):
         wrench = got["wrench"][conversions.stamp_ns(state.header.stamp)]
         assert wrench.header.frame_id == "world"
-        assert conversions.normal_force(wrench, n)[0] == ref.contact_force[k, 0]
+        n = normals.normals(setup.robot.end_point(ref.theta[k]), k * 0.001)[0]
+        assert abs(np.linalg.norm(n) - 1.0) < 1e-15
         f = wrench.wrench.force
         assert [f.x, f.y, f.z] == (ref.contact_force[k, 0] * n).tolist()
+        assert conversions.normal_force(wrench, n)[0] == pytest.approx(ref.contact_force[k, 0], rel=1e-15)
     # stamps are t_k = k h
     assert [conversions.stamp_ns(s.header.stamp) for s in states] == [k * 1_000_000 for k in range(steps)]
 
 
 def test_reference_is_the_trajectory_at_the_state_times(lockstep_run):
-    got, steps, scenario = lockstep_run["got"], lockstep_run["steps"], lockstep_run["scenario"]
-    tp = load_params(scenario, _overrides(scenario))["flexjoint_trajectory"]
+    got, steps, case = lockstep_run["got"], lockstep_run["steps"], lockstep_run["case"]
+    scenario = LOCKSTEP[case][0]
+    tp = load_params(scenario, _overrides(case))["flexjoint_trajectory"]
     y0, m = trajectory_start(tp)  # the pose's coordinates for NaN start values (segments), as simulate()
     traj = build_trajectory(tp, motion_start=y0, force_dim=m)
     if scenario != "ideal":  # segments with NaN start values: the desired motion starts at the pose
