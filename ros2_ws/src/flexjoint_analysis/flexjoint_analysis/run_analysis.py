@@ -296,9 +296,9 @@ def _expm(M: np.ndarray) -> np.ndarray:
 
 def last_motion_jerk_steps(params: dict[str, dict]) -> tuple[float, np.ndarray]:
     """(t_b, jump of the desired jerk per motion coordinate [m/s^3]) at the desired motion's last boundary."""
-    from flexjoint_core.assembly import build_trajectory
+    from flexjoint_core.assembly import build_trajectory_at_pose
 
-    trajectory = build_trajectory(params["flexjoint_trajectory"])
+    trajectory = build_trajectory_at_pose(params["flexjoint_trajectory"])
     t_b = max(b for p in trajectory.motion for b in p.boundaries)
     jumps = []
     for p in trajectory.motion:

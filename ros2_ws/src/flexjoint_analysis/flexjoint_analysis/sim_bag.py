@@ -143,7 +143,7 @@ def simulate_to_bag(
     topics: Sequence[str] | None = None,
 ):
     """Run `scenario` in process and write results_dir/<scenario>/bag; returns the RunResult."""
-    from flexjoint_core.assembly import build_trajectory
+    from flexjoint_core.assembly import build_trajectory_at_pose
     from flexjoint_core.simulation import load_params, simulate
 
     overrides = {}
@@ -153,7 +153,7 @@ def simulate_to_bag(
             "flexjoint_trajectory": {"duration_s": duration_s},
         }
     result = simulate(scenario, overrides)
-    trajectory = build_trajectory(load_params(scenario, overrides)["flexjoint_trajectory"])
+    trajectory = build_trajectory_at_pose(load_params(scenario, overrides)["flexjoint_trajectory"])
     out = Path(results_dir) / Path(scenario).stem
     write_simulation_bag(result, trajectory, out / "bag", topics)
     (out / ORIGIN_FILE).write_text(

@@ -38,11 +38,9 @@ def has_task_targets(params: dict[str, dict]) -> bool:
 
 
 def _trajectory(params: dict[str, dict]):
-    from flexjoint_core.assembly import build_trajectory, trajectory_start
+    from flexjoint_core.assembly import build_trajectory_at_pose
 
-    tp = params["flexjoint_trajectory"]
-    y0, m = trajectory_start(tp)
-    return build_trajectory(tp, motion_start=y0, force_dim=m)
+    return build_trajectory_at_pose(params["flexjoint_trajectory"])
 
 
 def window_start_s(params: dict[str, dict]) -> float:

@@ -25,7 +25,7 @@ from rclpy.node import Node
 
 from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
-from flexjoint_core.assembly import build_trajectory, trajectory_start
+from flexjoint_core.assembly import build_trajectory_at_pose
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.trajectory import HybridTrajectory, trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
@@ -76,10 +76,9 @@ class TrajectoryNode(Node):
         initial pose (for NaN start values) and m force channels (assembly.trajectory_start)."""
         try:
             if p["trajectory.kind"] != "segments":
-                return build_trajectory(p)
+                return build_trajectory_at_pose(p)
             robot = build_robot(p)  # bad robot files: named in the node's parameters (robot_config_error)
-            y0, m = trajectory_start(p, robot)
-            return build_trajectory(p, motion_start=y0, force_dim=m)
+            return build_trajectory_at_pose(p, robot)
         except ConfigError as exc:
             raise node_config_error(exc, p) from None
 

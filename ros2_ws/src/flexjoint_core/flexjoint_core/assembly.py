@@ -40,6 +40,7 @@ __all__ = [
     "build_robot",
     "build_surface",
     "build_trajectory",
+    "build_trajectory_at_pose",
     "initial_pose",
     "initial_state",
     "locked_joints",
@@ -173,6 +174,15 @@ def build_trajectory(
         travel=tuple(params["trajectory.travel_m"]),
         force_n=params["trajectory.force_n"],
     )
+
+
+def build_trajectory_at_pose(params: dict[str, Any], robot: RobotModel | None = None) -> HybridTrajectory:
+    """build_trajectory of `params` (a trajectory node's: TRAJECTORY with COMMON) as simulate() builds it:
+    for `segments` with y0 and m of the initial pose (trajectory_start; `robot` as there)."""
+    if params["trajectory.kind"] != "segments":
+        return build_trajectory(params)
+    y0, m = trajectory_start(params, robot)
+    return build_trajectory(params, motion_start=y0, force_dim=m)
 
 
 def build_gains(params: dict[str, Any], n_motion: int, m: int) -> Gains:
