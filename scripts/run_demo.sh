@@ -3,7 +3,9 @@
 # in lockstep), recorded into results/<scenario>/bag (rosbag2-layout MCAP), then a summary per scenario.
 #
 # Environment (all optional):
-#   SCENARIOS                 scenario names, config/<name>.yaml (default: the five of the paper)
+#   SCENARIOS                 scenario names, config/<name>.yaml, or paths to parameter files (*.yaml: your
+#                             own robot; its results go to <results>/<file name without .yaml>/) (default:
+#                             the five of the paper)
 #   FLEXJOINT_RESULTS_DIR     output root (default: <repo>/results); results/<scenario>/ is recreated
 #   FLEXJOINT_DURATION_S      simulated time [s] (default: the scenario file's duration_s)
 #   FLEXJOINT_DOMAIN_BASE     scenario i runs on ROS_DOMAIN_ID = base + i; unset (the default): each scenario
@@ -210,10 +212,25 @@ wait_for() {
   done
 }
 
+# scenario name -> its parameter file
+declare -A params_of=()
+names=()
+for scenario in "${scenarios[@]}"; do
+  case $scenario in
+    *.yaml | *.yml)
+      [ -f "$scenario" ] || { echo "[demo] no scenario file $scenario" >&2; exit 1; }
+      name=$(basename "${scenario%.*}")
+      params_of[$name]="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")" ;;
+    *) name=$scenario; params_of[$name]="$root/config/$scenario.yaml" ;;
+  esac
+  names+=("$name")
+done
+scenarios=("${names[@]}")
+
 failed=()
 index=0
 for scenario in "${scenarios[@]}"; do
-  params="$root/config/$scenario.yaml"
+  params="${params_of[$scenario]}"
   [ -f "$params" ] || { echo "[demo] no scenario file $params" >&2; exit 1; }
   out="$results_dir/$scenario"
   rm -rf "$out"

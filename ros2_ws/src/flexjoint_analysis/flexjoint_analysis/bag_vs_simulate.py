@@ -37,9 +37,10 @@ def compare(run, ref) -> dict[str, tuple[int, float]]:
     return out
 
 
-def check(run, scenario: str, duration_s: float | None = None) -> dict[str, object]:
-    """simulate(scenario) over the bag's duration (or duration_s) against the recorded run: {"equal": bool,
-    "samples": int, "differing": {quantity: [first differing sample, max |bag - simulate|]}}."""
+def check(run, scenario: str | Path, duration_s: float | None = None) -> dict[str, object]:
+    """simulate(scenario) (a packaged name or a parameter file) over the bag's duration (or duration_s)
+    against the recorded run: {"equal": bool, "samples": int, "differing": {quantity: [first differing
+    sample, max |bag - simulate|]}}."""
     from flexjoint_core.simulation import simulate
 
     duration = float(run.t[-1]) if duration_s is None else duration_s

@@ -103,7 +103,10 @@ def analyse_scenario(
         from flexjoint_analysis.bag_vs_simulate import check
 
         summary["targets"] = targets
-        summary["bag_equals_simulate"] = check(run, scenario)  # the lockstep run: bit for bit
+        custom = run.metadata.get("custom_data")
+        params_file = custom.get("params_file") if isinstance(custom, dict) else None  # the recorder's
+        source = params_file if params_file and Path(params_file).is_file() else scenario
+        summary["bag_equals_simulate"] = check(run, source)  # the lockstep run: bit for bit
     out_dir = Path(results_dir) / scenario
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cp = params["flexjoint_controller"]
