@@ -75,9 +75,9 @@ class TrajectoryNode(Node):
         """build_trajectory of the parameters; for `segments` with what simulate() gives it: y0 at the
         initial pose (for NaN start values) and m force channels (assembly.trajectory_start)."""
         try:
-            if p["trajectory.kind"] != "segments":
-                return build_trajectory_at_pose(p)
-            robot = build_robot(p)  # bad robot files: named in the node's parameters (robot_config_error)
+            # segments: the robot's pose gives the NaN start values; bad robot files are named in the
+            # node's parameters (robot_config_error)
+            robot = build_robot(p) if p["trajectory.kind"] == "segments" else None
             return build_trajectory_at_pose(p, robot)
         except ConfigError as exc:
             raise node_config_error(exc, p) from None
