@@ -1,6 +1,6 @@
 """The report on a scenario with a general task (ur5_table: 6 joints, plane + orientation rows) from a bag:
 its targets after the force rise in summary.json, the bag against simulate(), the figures, the report's
-section. The bag is written from an in-process run (sim_bag), so it must equal simulate() bit for bit; a
+section beside a paper scenario's. The bag is written from an in-process run (sim_bag), so it must equal simulate() bit for bit; a
 changed sample must be found."""
 
 import json
@@ -24,6 +24,7 @@ SCENARIO = "ur5_table"
 def reported(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     sim = simulate_to_bag(SCENARIO, results)
+    simulate_to_bag("ideal", results, duration_s=0.2)  # a paper scenario beside it
     status = report.main(["--results", str(results), "--sampling-study", "skip"])
     return results, sim, status
 
@@ -56,7 +57,10 @@ def test_the_figures_and_the_report_section_are_written(reported):
     text = (results / "report.md").read_text()
     assert "## Scenarios with a general task" in text
     assert "| all targets met | yes |" in text and "| bag == simulate() bit for bit | yes |" in text
-    assert "paper's numerical example" not in text  # no paper scenario: no paper section
+    # the paper's sections are the paper scenario's only; the run records list both
+    paper, task = text.split("## Scenarios with a general task")
+    assert "| quantity | `ideal` |" in paper and SCENARIO not in paper
+    assert "| quantity | `ur5_table` |" in task and "`ideal`" in task.split("## Run records")[1]
 
 
 def test_a_changed_sample_is_found(reported):

@@ -337,6 +337,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{g(s['max_force_error_n'])} N, final {mm(s['final_position_error_m'])} mm / "
             f"{g(s['final_force_error_n'])} N, iterations <= {s['iterations_max']}"
         )
+        if "targets" in s:
+            t = s["targets"]
+            missed = [k for k, f in t["figures"].items() if f["met"] is False]
+            print(
+                f"report: {scenario}: targets over {t['window']}: "
+                + ("all met" if t["all_met"] else f"NOT met: {', '.join(missed)}")
+                + "; bag == simulate() bit for bit: "
+                + ("yes" if s["bag_equals_simulate"]["equal"] else "NO")
+            )
     if reports:
         if not args.no_figures:
             from flexjoint_analysis.report_figures import plot_error_comparison
