@@ -1,7 +1,7 @@
 """The report on a scenario with a general task (ur5_table: 6 joints, plane + orientation rows) from a bag:
 its targets after the force rise in summary.json, the bag against simulate(), the figures, the report's
-section beside a paper scenario's. The bag is written from an in-process run (sim_bag), so it must equal simulate() bit for bit; a
-changed sample must be found."""
+section beside a paper scenario's. The bag is written from an in-process run (sim_bag), so it must equal
+simulate() bit for bit; a changed sample must be found."""
 
 import json
 
