@@ -26,7 +26,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.assembly import build_plant, build_trajectory, trajectory_start
+from flexjoint_core.assembly import build_plant, build_trajectory, motion_start
 from flexjoint_core.contact_wrench import ContactWrench
 from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
@@ -357,9 +357,11 @@ def test_lockstep_matches_simulate(lockstep_run):
 def test_reference_is_the_trajectory_at_the_state_times(lockstep_run):
     got, steps, case = lockstep_run["got"], lockstep_run["steps"], lockstep_run["case"]
     scenario = LOCKSTEP[case][0]
-    tp = load_params(scenario, _overrides(case))["flexjoint_trajectory"]
-    y0, m = trajectory_start(tp)  # the pose's coordinates for NaN start values (segments), as simulate()
-    traj = build_trajectory(tp, motion_start=y0, force_dim=m)
+    params = load_params(scenario, _overrides(case))
+    # as simulate() builds it: y0 at the plant's initial state (NaN start values of segments), m channels
+    setup = build_plant(params["flexjoint_plant"])
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)
+    traj = build_trajectory(params["flexjoint_trajectory"], motion_start=y0, force_dim=setup.constraint.m)
     if scenario != "ideal":  # segments with NaN start values: the desired motion starts at the pose
         assert list(got["ref"][0].y_desired) == y0.tolist()
     for k in (0, 1, 49, 50, 51, 100, 101, steps // 2, steps - 1):
