@@ -1,9 +1,12 @@
 """The plant, controller and trajectory nodes in one process (one executor, real DDS, lockstep) against the
 in-process reference `simulate()`; the trajectory message round trip; refused parameters (as subprocesses).
 
+Lockstep runs (LOCKSTEP): the paper's example `ideal`, `panda_table` (a robot from the params file: 7
+joints, fingers locked, plane + orientation + joint task; its trajectory node builds the NaN start values
+from the pose) and ur5_table on a sphere (the wrench along the sphere's normal), shortened to DURATION_S.
 Agreement: the ROS run performs the same floating-point operations in the same order as simulate() (the
-messages carry float64 exactly, t_k = k h on both sides, lambda = n . (lambda n) is exact for n = e_x), so
-theta, psi, torque and contact force agree to RTOL = 1e-12 relative (measured: bitwise equal).
+messages carry float64 exactly, t_k = k h on both sides), so theta, psi, torque, y and contact force are
+equal bit for bit (asserted; RTOL = 1e-12 relative is checked first, for a readable message).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.assembly import build_trajectory
+from flexjoint_core.assembly import build_plant, build_trajectory, motion_start
+from flexjoint_core.contact_wrench import ContactWrench
 from flexjoint_core.simulation import load_params, scenario_path, simulate
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
@@ -38,11 +42,37 @@ ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
 
-def _overrides():
-    return {
+# the lockstep runs: case -> (scenario, {node or "/**": {parameter: value}}) beyond duration_s = DURATION_S.
+# The paper's example; a robot from the params file (7 joints, fingers locked, the tool pressing on a table
+# at a fixed orientation; motion segments shortened from 0.2 s + 1.0 s so that the 0.2 m trace completes
+# within the run: the segments and NaN start values go through the trajectory node); the UR5 on a sphere
+# (the contact wrench along the sphere's normal at the end point).
+SHORT_MOTION = {"flexjoint_trajectory": {"trajectory.motion.segment_durations_s": [0.1, 0.15]}}
+SPHERE = {"constraint.type": "sphere", "constraint.center_m": [0.6, 0.1, -0.3]}
+LOCKSTEP = {
+    "ideal": ("ideal", {}),
+    "panda_table": ("panda_table", SHORT_MOTION),
+    "ur5_sphere": ("ur5_table", SHORT_MOTION | {"/**": SPHERE}),
+}
+
+
+def _overrides(case: str = SCENARIO) -> dict[str, dict]:
+    """The case's overrides as simulation.load_params takes them."""
+    _, extra = LOCKSTEP[case]
+    out: dict[str, dict] = {
         "flexjoint_plant": {"duration_s": DURATION_S},
         "flexjoint_trajectory": {"duration_s": DURATION_S},
     }
+    for node, values in extra.items():
+        out[node] = out.get(node, {}) | values
+    return out
+
+
+def _node_overrides(case: str, node: str) -> list[Parameter]:
+    """ROS parameter overrides of one node for a case (duration_s, "/**" and the node's own)."""
+    values = {k: v for k, v in _overrides(case).get(node, {}).items()}
+    values |= LOCKSTEP[case][1].get("/**", {})
+    return [Parameter(k, value=v) for k, v in values.items()]
 
 
 def _spin_until(executor, predicate, timeout_s: float) -> bool:
@@ -208,16 +238,18 @@ def test_realtime_mode_runs_on_the_wall_clock():
         rclpy.try_shutdown(context=context)
 
 
-@pytest.fixture(scope="module")
-def lockstep_run():
-    """Run the three nodes on the scenario file with duration_s overridden; collect every sample."""
+@pytest.fixture(scope="module", params=sorted(LOCKSTEP))
+def lockstep_run(request):
+    """Run the three nodes on the scenario file with duration_s (and the trajectory node's LOCKSTEP
+    parameters) overridden; collect every sample."""
+    case = request.param
+    scenario = LOCKSTEP[case][0]
     context = rclpy.Context()
     rclpy.init(context=context)
     nodes = []
     executor = SingleThreadedExecutor(context=context)
     try:
-        params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
-        duration = [Parameter("duration_s", value=DURATION_S)]
+        params_file = ["--ros-args", "--params-file", str(scenario_path(scenario))]
         got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench", "ref")}
         collector = rclpy.create_node("fj_test_collector", context=context)
         for msg_type, topic, key in (
@@ -236,8 +268,14 @@ def lockstep_run():
             topics.LOOP_QOS,
         )
         nodes.append(collector)
-        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=duration, context=context)
-        controller = ControllerNode(cli_args=params_file, context=context)
+        trajectory = TrajectoryNode(
+            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_trajectory"),
+            context=context,
+        )
+        controller = ControllerNode(
+            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_controller"),
+            context=context,
+        )
         nodes += [trajectory, controller]
         for node in nodes:
             executor.add_node(node)
@@ -245,7 +283,8 @@ def lockstep_run():
         assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S), "no trajectory"
         plant = PlantNode(
             cli_args=params_file,
-            parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
+            parameter_overrides=_node_overrides(case, "flexjoint_plant")
+            + [Parameter("wait_for_subscribers", value=1)],
             context=context,
         )
         nodes.append(plant)
@@ -255,7 +294,7 @@ def lockstep_run():
         n_samples = plant.steps
         keys = ("state", "torque", "cs", "ref")
         _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), WAIT_S)
-        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples}
+        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples, "case": case}
     finally:
         executor.shutdown()
         for node in nodes:
@@ -278,8 +317,9 @@ def test_lockstep_run_is_complete(lockstep_run):
 
 
 def test_lockstep_matches_simulate(lockstep_run):
-    got, steps = lockstep_run["got"], lockstep_run["steps"]
-    ref = simulate(SCENARIO, _overrides())
+    got, steps, case = lockstep_run["got"], lockstep_run["steps"], lockstep_run["case"]
+    scenario = LOCKSTEP[case][0]
+    ref = simulate(scenario, _overrides(case))
     assert ref.theta.shape[0] == steps
     states = [got["state"][k] for k in range(steps)]
     ros = {
@@ -289,29 +329,42 @@ def test_lockstep_matches_simulate(lockstep_run):
         "contact_force": np.array([s.contact_force for s in states]),
         "torque": np.array([got["torque"][k].torque for k in range(steps)]),
         "lambda_used": np.array([got["cs"][k].lambda_used for k in range(steps)]),
+        "y": np.array([got["cs"][k].y for k in range(steps)]),
     }
     worst = {}
     for name, values in ros.items():
         expected = getattr(ref, name)
-        scale = np.max(np.abs(expected))
-        worst[name] = float(np.max(np.abs(values - expected)) / scale)
-        np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * scale, err_msg=name)
-    print(f"\nmax |ROS - simulate| / max |simulate|: {worst}")
-    # the wrench carries the same force along the plane normal (1, 0, 0), stamped like the state
-    n = np.array([1.0, 0.0, 0.0])
+        worst[name] = float(np.max(np.abs(values - expected)) / np.max(np.abs(expected)))
+        np.testing.assert_allclose(values, expected, rtol=RTOL, atol=RTOL * np.max(np.abs(expected)),
+                                   err_msg=name)
+    print(f"\n{case}: max |ROS - simulate| / max |simulate|: {worst}")
+    assert all(np.array_equal(values, getattr(ref, name)) for name, values in ros.items()), worst
+    # the wrench is lambda n, n the surface's unit normal at the end point, stamped like the state
+    setup = build_plant(load_params(scenario, _overrides(case))["flexjoint_plant"])
+    normals = ContactWrench(setup.constraint)
     for k, state in enumerate(states):
         wrench = got["wrench"][conversions.stamp_ns(state.header.stamp)]
         assert wrench.header.frame_id == "world"
-        assert conversions.normal_force(wrench, n)[0] == ref.contact_force[k, 0]
-        assert (wrench.wrench.force.y, wrench.wrench.force.z) == (0.0, 0.0)
+        n = normals.normals(setup.robot.end_point(ref.theta[k]), k * 0.001)[0]
+        assert abs(np.linalg.norm(n) - 1.0) < 1e-15
+        f = wrench.wrench.force
+        assert [f.x, f.y, f.z] == (ref.contact_force[k, 0] * n).tolist()
+        assert conversions.normal_force(wrench, n)[0] == pytest.approx(ref.contact_force[k, 0], rel=1e-15)
     # stamps are t_k = k h
     assert [conversions.stamp_ns(s.header.stamp) for s in states] == [k * 1_000_000 for k in range(steps)]
 
 
 def test_reference_is_the_trajectory_at_the_state_times(lockstep_run):
-    got, steps = lockstep_run["got"], lockstep_run["steps"]
-    traj = build_trajectory(load_params(SCENARIO, _overrides())["flexjoint_trajectory"])
-    for k in (0, 1, 49, 50, 51, steps // 2, steps - 1):
+    got, steps, case = lockstep_run["got"], lockstep_run["steps"], lockstep_run["case"]
+    scenario = LOCKSTEP[case][0]
+    params = load_params(scenario, _overrides(case))
+    # as simulate() builds it: y0 at the plant's initial state (NaN start values of segments), m channels
+    setup = build_plant(params["flexjoint_plant"])
+    y0 = motion_start(setup.task, setup.robot, setup.state0.theta)
+    traj = build_trajectory(params["flexjoint_trajectory"], motion_start=y0, force_dim=setup.constraint.m)
+    if scenario != "ideal":  # segments with NaN start values: the desired motion starts at the pose
+        assert list(got["ref"][0].y_desired) == y0.tolist()
+    for k in (0, 1, 49, 50, 51, 100, 101, steps // 2, steps - 1):
         msg = got["ref"][k]
         yd = traj.motion_derivatives(k * 0.001)
         ld = traj.force_derivatives(k * 0.001)
@@ -364,15 +417,29 @@ BAD_PARAMETERS = [
      "gains.alpha_rad_s"),
     ("flexjoint_controller", "trajectory_node", "flexjoint_trajectory:trajectory.t_s:=0.0", "trajectory.t_s"),
 ]
+# the trajectory node of a robot scenario builds the robot and the task (NaN start values from the pose)
+ROBOT_BAD_PARAMETERS = [
+    ("flexjoint_controller", "trajectory_node", f"flexjoint_trajectory:{assignment}", name)
+    for assignment, name in (
+        ('task.joints:=["panda_joint9"]', "task.joints"),
+        ("robot.end_effector_frame:=no_such_frame", "robot.end_effector_frame"),
+        ('robot.locked_joints:=["finger"]', "robot.locked_joints"),
+        ('task.coordinates:=["plane","orientation"]', "task.coordinates"),  # 5 coordinates, n - m = 6
+        ("initial_pose_deg:=[0.0,10.0]", "initial_pose_deg"),
+        ("trajectory.motion.start_values:=[0.1,0.2]", "trajectory.motion.start_values"),
+    )
+]
 
 
 def test_a_refused_parameter_exits_2_with_one_line_naming_it():
     """The installed executables, started like `ros2 run`, all at once (each takes ~1 s to start)."""
     env = dict(os.environ)
     procs = []
-    for pkg, exe, assignment, name in BAD_PARAMETERS:
+    cases = [(SCENARIO, *case) for case in BAD_PARAMETERS]
+    cases += [("panda_table", *case) for case in ROBOT_BAD_PARAMETERS]
+    for scenario, pkg, exe, assignment, name in cases:
         cmd = [str(INSTALL / pkg / "lib" / pkg / exe), "--ros-args", "--params-file",
-               str(scenario_path(SCENARIO)), "-p", assignment]
+               str(scenario_path(scenario)), "-p", assignment]
         procs.append((assignment, name, exe, subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
     try:

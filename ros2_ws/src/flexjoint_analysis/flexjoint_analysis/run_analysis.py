@@ -59,8 +59,13 @@ MODEL_ERROR_KEYS = ("mass_scale", "stiffness_scale", "rotor_inertia_scale")
 
 
 def position_error(run: RunResult) -> np.ndarray:
-    """|y^d - y| [m] per sample (Euclidean norm over the motion coordinates); a bag's or an in-process run."""
-    return np.linalg.norm(run.y_desired - run.y, axis=1)
+    """|y^d - y| [m] per sample of a bag's or an in-process run (Euclidean norm over the motion coordinates;
+    over the plane coordinates only when the run names its task rows, run.meta["task_rows"]:
+    task_targets.annotate)."""
+    error = run.y_desired - run.y
+    if "task_rows" in run.meta:
+        error = error[:, np.array(run.meta["task_rows"]) == "plane"]
+    return np.linalg.norm(error, axis=1)
 
 
 def force_error(run: RunResult) -> np.ndarray:
@@ -293,9 +298,9 @@ def _expm(M: np.ndarray) -> np.ndarray:
 
 def last_motion_jerk_steps(params: dict[str, dict]) -> tuple[float, np.ndarray]:
     """(t_b, jump of the desired jerk per motion coordinate [m/s^3]) at the desired motion's last boundary."""
-    from flexjoint_core.assembly import build_trajectory
+    from flexjoint_core.assembly import build_trajectory_at_pose
 
-    trajectory = build_trajectory(params["flexjoint_trajectory"])
+    trajectory = build_trajectory_at_pose(params["flexjoint_trajectory"])
     t_b = max(b for p in trajectory.motion for b in p.boundaries)
     jumps = []
     for p in trajectory.motion:

@@ -40,11 +40,13 @@ __all__ = [
     "build_robot",
     "build_surface",
     "build_trajectory",
+    "build_trajectory_at_pose",
     "initial_pose",
     "initial_state",
     "locked_joints",
     "motion_start",
     "robot_files",
+    "trajectory_start",
 ]
 
 
@@ -146,6 +148,17 @@ def motion_start(task, robot: RobotModel, theta0: np.ndarray) -> np.ndarray:
     return task.evaluate(kin0, 0.0, MapTerms.empty(task.dim, robot.n)).value.copy()
 
 
+def trajectory_start(params: dict[str, Any], robot: RobotModel | None = None) -> tuple[np.ndarray, int]:
+    """(y0, m) that build_trajectory takes for `segments`: y0 = motion_start at the initial pose of the robot
+    of `params` (robot.*, initial_pose_deg, constraint.*, task.*: the COMMON table), m the constraint's rows.
+    The same values simulate() takes from the plant's setup (the same robot files and pose: the plant's
+    true robot, no model error). `robot`: build_robot(params) built already, else built here."""
+    robot = build_robot(params) if robot is None else robot
+    theta0 = initial_pose(params, robot)
+    constraint, task = build_surface(params, robot, theta0)
+    return motion_start(task, robot, theta0), constraint.m
+
+
 def build_trajectory(
     params: dict[str, Any], *, motion_start: np.ndarray | None = None, force_dim: int | None = None
 ) -> HybridTrajectory:
@@ -161,6 +174,15 @@ def build_trajectory(
         travel=tuple(params["trajectory.travel_m"]),
         force_n=params["trajectory.force_n"],
     )
+
+
+def build_trajectory_at_pose(params: dict[str, Any], robot: RobotModel | None = None) -> HybridTrajectory:
+    """build_trajectory of `params` (a trajectory node's: TRAJECTORY with COMMON) as simulate() builds it:
+    for `segments` with y0 and m of the initial pose (trajectory_start; `robot` as there)."""
+    if params["trajectory.kind"] != "segments":
+        return build_trajectory(params)
+    y0, m = trajectory_start(params, robot)
+    return build_trajectory(params, motion_start=y0, force_dim=m)
 
 
 def build_gains(params: dict[str, Any], n_motion: int, m: int) -> Gains:
