@@ -347,10 +347,13 @@ def test_drop_1pct_states_realtime_run_is_what_its_held_torques_give(ros, helper
     np.testing.assert_allclose(answers, run["answer"][answered], rtol=1e-12,
                                atol=1e-12 * np.abs(answers).max())
     # every torque held is an answer the controller gave (to this sample, or an earlier one: a late tick), or
-    # the static torque the plant starts with
+    # the static torque the plant starts with, as the actuator limit passes it (a soak run with 41 late ticks
+    # of 76 asked for 638 N m once: the plant held it clipped to 600, actuator.torque_limit_nm)
     s0 = build_plant(load_params("ideal", ov)["flexjoint_plant"]).state0
     given = [plant._robot.K * (s0.psi - s0.theta)] + [np.array(collector.torques[j].torque) for j in answered]
-    assert all(any(np.array_equal(held[k], a) for a in given) for k in range(n))
+    limit = plant._limit.limit_nm
+    passed = [np.clip(a, -limit, limit) for a in given]
+    assert all(any(np.array_equal(held[k], a) for a in passed) for k in range(n))
     ref = simulate("ideal", {**ov, "flexjoint_plant": {"duration_s": DURATION_S, "h_s": RT_H}})
     after = ref.t >= AFTER_S
     alone = emulate({18, 60}, overrides=ov)  # the lost states the only misses
