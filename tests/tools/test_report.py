@@ -47,7 +47,7 @@ SUMMARY_TYPES = {
 def reported(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     sims = {s: simulate_to_bag(s, results, duration_s=DURATION_S) for s in SCENARIOS}
-    status = report.main(["--results", str(results), "--sampling-study", "skip"])
+    status = report.main(["--results", str(results), "--sampling-study", "skip", "--studies", "skip"])
     return results, sims, status
 
 
@@ -154,7 +154,8 @@ def test_a_bag_without_the_state_topic_is_refused_naming_it(tmp_path, capsys):
         load_run(tmp_path, "ideal")
     assert info.value.topic == "/flexjoint/state"
     assert "/flexjoint/state" in str(info.value)
-    assert report.main(["--results", str(tmp_path), "--sampling-study", "skip", "--no-figures"]) == 2
+    args = ["--results", str(tmp_path), "--sampling-study", "skip", "--studies", "skip", "--no-figures"]
+    assert report.main(args) == 2
     err = capsys.readouterr().err
     assert "/flexjoint/state" in err and "ideal" in err
 

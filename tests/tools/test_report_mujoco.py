@@ -24,7 +24,7 @@ SCENARIOS = ("ideal", "mujoco_ideal", "model_error", "mujoco_model_error")
 def reported(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     sims = {s: simulate_to_bag(s, results) for s in SCENARIOS}
-    status = report.main(["--results", str(results), "--sampling-study", "skip"])
+    status = report.main(["--results", str(results), "--sampling-study", "skip", "--studies", "skip"])
     return results, sims, status, (results / "report.md").read_text()
 
 

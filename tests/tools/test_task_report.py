@@ -25,7 +25,7 @@ def reported(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     sim = simulate_to_bag(SCENARIO, results)
     simulate_to_bag("ideal", results, duration_s=0.2)  # a paper scenario beside it
-    status = report.main(["--results", str(results), "--sampling-study", "skip"])
+    status = report.main(["--results", str(results), "--sampling-study", "skip", "--studies", "skip"])
     return results, sim, status
 
 

@@ -1,6 +1,7 @@
 """`report`: the results of every recorded scenario against the paper's section 4.
 
     python -m flexjoint_analysis.report [--results results] [--sampling-study auto|run|skip]
+                                        [--studies auto|run|skip]
 
 For every results/<scenario>/bag (the five scenarios of the paper first, then any other) it reads the bag
 (run_data.load_run: the recorded messages, not an in-process run), writes results/<scenario>/summary.json
@@ -18,7 +19,9 @@ results/mujoco_vs_eq30.png).
 
 The sampling-time study (sampling_study.py, in-process runs of the paper's 3R; only when a paper scenario is
 reported) is read from results/sampling_study.json;
-`auto` runs it when that file is missing, `run` always, `skip` never.
+`auto` runs it when that file is missing, `run` always, `skip` never. The same holds for the studies of
+issue 13 with --studies (report_studies.py: the rigid-model baseline and where the method breaks, from
+results/baseline_study.json and results/limits_study.json), also only with a paper scenario.
 
 Exit status: 0; 2 if a scenario could not be reported (the reason on stderr, e.g. a bag without
 /flexjoint/state) or no bag was found.
@@ -39,6 +42,7 @@ import numpy as np
 from flexjoint_analysis.report_mujoco import FIGURE_FILE as MUJOCO_FIGURE
 from flexjoint_analysis.report_mujoco import friction_runs, mujoco_pairs, mujoco_section, plot_pairs
 from flexjoint_analysis.report_sections import differences, study_section
+from flexjoint_analysis.report_studies import load_or_run_studies, studies_section
 from flexjoint_analysis.report_tables import comparison_table, paper_table, run_records
 from flexjoint_analysis.report_template import g, mm, text
 from flexjoint_analysis.run_analysis import (
@@ -229,15 +233,17 @@ def render_report(
     study: dict | None,
     results_dir: Path,
     mujoco_friction: list[dict] | None = None,
+    studies: dict[str, dict] | None = None,
 ) -> str:
     """The text of results/report.md: the paper's scenarios (with the MuJoCo section; `mujoco_friction`:
-    report_mujoco.friction_runs() for it), then those with a general task (summary `targets`), then the run
-    records of all."""
+    report_mujoco.friction_runs() for it; `studies`: report_studies.load_or_run_studies()), then those with a
+    general task (summary `targets`), then the run records of all."""
     tasks = [r for r in reports if "targets" in r.summary]
     paper = [r for r in reports if "targets" not in r.summary]
     lines = ["# flexjoint: recorded runs", ""]
     if paper:
         lines = _paper_lines(paper, study, results_dir, mujoco_friction)
+        lines += studies_section(studies or {}, results_dir)
     if tasks:
         lines += _task_lines(tasks, results_dir)
     lines += [text("heading_records"), "", *run_records(reports), ""]
@@ -327,6 +333,13 @@ def main(argv: list[str] | None = None) -> int:
         default="auto",
         help="auto: run the study if results/sampling_study.json is missing (default)",
     )
+    ap.add_argument(
+        "--studies",
+        choices=("auto", "run", "skip"),
+        default="auto",
+        help="the baseline and limits studies (issue 13): auto runs a study whose results/<study>.json is "
+        "missing (default)",
+    )
     ap.add_argument("--no-figures", action="store_true", help="summaries and report.md only")
     args = ap.parse_args(argv)
     results_dir = Path(args.results)
@@ -372,11 +385,12 @@ def main(argv: list[str] | None = None) -> int:
         # the sampling-time study is the paper's (its 3R): only with a paper scenario in the report
         paper = any("targets" not in r.summary for r in reports)
         study = _load_or_run_study(results_dir, args.sampling_study) if paper else None
+        studies = load_or_run_studies(results_dir, args.studies) if paper else {}
         friction = None
         if mujoco_pairs({r.name: r for r in reports}):
             print("report: MuJoCo with friction (in process) ...", flush=True)
             friction = friction_runs()
-        (results_dir / "report.md").write_text(render_report(reports, study, results_dir, friction))
+        (results_dir / "report.md").write_text(render_report(reports, study, results_dir, friction, studies))
         print(f"report: wrote {results_dir / 'report.md'}")
     return 2 if failed or not reports else 0
 
