@@ -585,7 +585,9 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, 10.0)
     plant = ros.add(PlantNode(cli_args=args, parameter_overrides=duration + [
         Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=0.05),
-        Parameter("watchdog_timeout_s", value=0.15)], context=ros.context))
+        Parameter("watchdog_timeout_s", value=0.15),
+        Parameter("pairing.wait_for_state_subscription", value=False)],  # the relay takes the states
+        context=ros.context))
     held = _record_held_torques(plant)
     assert helpers.spin_until(ros.executor, lambda: plant.k >= 120, WAIT_S), "awaited the plant's sample 120"
     relay.paused = True

@@ -228,3 +228,33 @@ def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, 
     finally:
         outputs = _stop_all(helpers, procs)
     assert all(p.returncode == 0 for p in procs if p.returncode is not None), outputs
+
+
+def test_sample_0_waits_for_the_controllers_state_subscription(ros, helpers):
+    """Sample 0 waits until the graph names a subscription of pairing.controller_node on /flexjoint/state:
+    the controller's torque publisher alone is not enough (Fast DDS announces endpoints one by one; a soak run
+    started on the publisher alone and the controller never got state 0). Here the paired node publishes
+    torques but subscribes to nothing, another node takes the states: the plant must not start, and says why;
+    once the paired node subscribes, it starts."""
+    paired = ros.probe("fj_paired_without_state")
+    paired.create_publisher(TorqueCommand, topics.TORQUE, topics.LOOP_QOS)
+    other = ros.probe("fj_state_collector")
+    states: dict[int, FlexJointState] = {}
+    other.create_subscription(FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m),
+                              topics.LOOP_QOS)
+    plant = ros.add(PlantNode(
+        cli_args=helpers.params_file_args(),
+        parameter_overrides=[Parameter("duration_s", value=0.002), Parameter("wait_for_subscribers", value=1),
+                             Parameter("pairing.controller_node", value=paired.get_fully_qualified_name())],
+        context=ros.context,
+    ))
+    want = f"no subscription of {paired.get_fully_qualified_name()} on {topics.STATE} in the graph"
+    # the other conditions hold: a torque publisher matched, a state subscriber matched, the paired node's
+    # publisher in the graph; only the missing subscription holds sample 0 back
+    assert helpers.spin_until(ros.executor, lambda: plant._missing_start_conditions() == want, WAIT_S), (
+        plant._missing_start_conditions())
+    ros.executor.spin_once(timeout_sec=0.5)
+    assert not plant.started and not states
+    paired.create_subscription(FlexJointState, topics.STATE, lambda m: None, topics.LOOP_QOS)
+    assert helpers.spin_until(ros.executor, lambda: 0 in states, WAIT_S), plant._missing_start_conditions()
+    assert plant.started

@@ -63,7 +63,9 @@ names `pairing.controller_node`. Any other publisher's commands (answers and hol
 counted per sender, logged and reported as ERROR on /diagnostics (at a sender's first refusal, then at most
 every 0.5 s) and in the done line. Re-binding, to another publisher of that node only: once the bound one has
 left the graph or has been silent for watchdog_timeout_s (a controller restart). Sample 0 is published only
-once the graph names a publisher of pairing.controller_node (when wait_for_subscribers >= 1).
+once the graph names a publisher of pairing.controller_node (when wait_for_subscribers >= 1), and a
+subscription of that node on /flexjoint/state, which the settle step then sees matched
+(pairing.wait_for_state_subscription false: not that subscription, for a controller fed through a relay).
 Actuator limit: actuator.torque_limit_nm (one value or one per joint, default 600 N m; the paper's example
 peaks at 293 N m): a command beyond it is clipped to it, as a drive's current limit does, and counted.
 /diagnostics (name flexjoint_plant): at the first sample, on every level change, and at the end, with the
@@ -145,6 +147,7 @@ class PlantNode(Node):
         self._timeout_s = p["timeout_s"]
         self._start_delay_s = p["start_delay_s"]
         self._wait_for = p["wait_for_subscribers"]
+        self._wait_for_state_sub = p["pairing.wait_for_state_subscription"]
         self._wait_for_recorder = p["wait_for_recorder"]
         self._end_ack_timeout_s = p["end_ack_timeout_s"]
         self._start_timeout_s = p["start_timeout_s"]
@@ -274,6 +277,10 @@ class PlantNode(Node):
             return f"{self._state_pub.get_subscription_count()} of {self._wait_for} state subscribers matched"
         if self._wait_for and not self._torque_in.controller_in_graph():  # so that its first answer counts
             return f"no torque publisher of {self._guard.controller_node} (pairing.controller_node) in graph"
+        if self._wait_for and self._wait_for_state_sub and not self._controller_subscribes(topics.STATE):
+            # the controller's torque publisher can be discovered before its state subscription (endpoints
+            # are announced one by one): a state 0 published then never reached it (a soak run, a 2 s miss)
+            return f"no subscription of {self._guard.controller_node} on {topics.STATE} in the graph"
         recorder = self._wait_for_recorder
         if recorder:
             for pub in (*self._sample_pubs, self._diag_pub):
@@ -284,6 +291,13 @@ class PlantNode(Node):
                 if pub.get_subscription_count() < len(nodes):
                     return f"{topic}: {pub.get_subscription_count()} of {len(nodes)} subscriptions matched"
         return ""
+
+    def _controller_subscribes(self, topic: str) -> bool:
+        """Whether the graph names a subscription of pairing.controller_node on `topic` (the settle step
+        then waits until the publisher has matched it)."""
+        want = self._guard.controller_node
+        infos = self.get_subscriptions_info_by_topic(topic)
+        return any(f"{i.node_namespace.rstrip('/')}/{i.node_name}" == want for i in infos)
 
     def _fail_start(self, reason: str) -> None:
         """Give up before sample 0: log, publish ERROR and finish the run as FAILED (exit status 1)."""

@@ -47,6 +47,13 @@ PLANT_NODE = (
         "first of its publishers it accepts a command from (commands of any other publisher are refused)",
     ),
     ParamSpec(
+        "pairing.wait_for_state_subscription",
+        True,
+        "with wait_for_subscribers >= 1, sample 0 also waits until the graph names a subscription of "
+        "pairing.controller_node on /flexjoint/state (false: the controller gets the states through a relay "
+        "or a remapped topic)",
+    ),
+    ParamSpec(
         "actuator.torque_limit_nm",
         [600.0],
         "the drive's torque limit, one value or one per joint [N m]: a command beyond it is clipped to it "
