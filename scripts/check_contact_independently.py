@@ -3,12 +3,12 @@
 
     source scripts/env.sh && python scripts/check_contact_independently.py results/panda_table
 
-Reads `<run>/bag` with `mcap_ros2` (the mcap project's own CDR decoder: no rclpy, no flexjoint_bag) and
-the URDF with `xml.etree` (forward kinematics written here with numpy: joint origins xyz/rpy and axes,
-revolute and prismatic joints, fixed joints; no Pinocchio). The scenario's parameters come from the bag's
-metadata.yaml (`custom_data.parameters`, the text of the parameter file the run used). For every /joint_states
-sample it computes the end point x(theta) and g = n . x - d of the plane n . x = d (d from
-`constraint.offset_m`, or through the initial end point when it is nan), and for every
+Reads `<run>/bag` with `mcap` and `mcap_ros2`'s decoder (the mcap project's own CDR decoder: no rclpy,
+no flexjoint_bag) and the URDF with `xml.etree` (forward kinematics written here with numpy: joint origins
+xyz/rpy and axes, revolute and prismatic joints, fixed joints; no Pinocchio). The scenario's parameters come
+from the bag's metadata.yaml (`custom_data.parameters`, the text of the parameter file the run used). For
+every /joint_states sample it computes the end point x(theta) and g = n . x - d of the plane n . x = d (d
+from `constraint.offset_m`, or through the initial end point when it is nan), and for every
 /flexjoint/contact_wrench the angle between the force and n. Prints the largest |g| [m], the largest angle
 [deg] and the number of samples; exits 1 if |g| > --tolerance-m (default 1e-6 m, issue 15's target).
 Planes only (constraint.type plane).
@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from mcap_ros2.reader import read_ros2_messages
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from flexjoint_core.robot_files import resolve_robot_file  # where a prefixed file name points, nothing else
 
@@ -114,9 +115,12 @@ def main() -> int:
     files = sorted(bag.glob("*.mcap"))
     points, angles = [], []
     for f in files:
-        for m in read_ros2_messages(str(f), topics=["/joint_states", "/flexjoint/contact_wrench"]):
-            msg = m.ros_msg
-            if m.channel.topic == "/joint_states":
+        with f.open("rb") as stream:
+            decoded = list(make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/joint_states", "/flexjoint/contact_wrench"]
+            ))
+        for _schema, channel, _message, msg in decoded:
+            if channel.topic == "/joint_states":
                 points.append(chain.end_point(dict(zip(msg.name, msg.position, strict=True))))
             else:
                 force = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
