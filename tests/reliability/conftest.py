@@ -13,15 +13,12 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
 
 from flexjoint_core.assembly import build_plant
 from flexjoint_core.plant import PlantState
@@ -29,6 +26,7 @@ from flexjoint_core.sampled_plant import Eq30Plant
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_ros import conversions, topics
+from harness.ros_run import ros_session, spin_for, spin_until
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
@@ -39,19 +37,6 @@ os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
 def executable(pkg: str, exe: str) -> str:
     """The installed console script, as `ros2 run pkg exe` would start it."""
     return str(INSTALL / pkg / "lib" / pkg / exe)
-
-
-def spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.005)
-    return bool(predicate())
-
-
-def spin_for(executor, duration_s: float) -> None:
-    deadline = time.monotonic() + duration_s
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.005)
 
 
 def params_file_args(scenario: str = "ideal") -> list[str]:
@@ -171,34 +156,10 @@ class CoreLoop:
 
 @pytest.fixture
 def ros(request):
-    """A fresh rclpy context and executor on the session's domain (or the module's leased OWN_DOMAIN); nodes
-    passed
-    to `add` are destroyed at the end."""
-    context = rclpy.Context()
-    domain = getattr(request.module, "OWN_DOMAIN", None)
-    if domain is None:
-        rclpy.init(context=context)
-    else:
-        rclpy.init(context=context, domain_id=domain)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = []
-
-    def add(node):
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    def probe(name: str = "fj_rel_probe"):
-        return add(rclpy.create_node(f"{name}_{len(nodes)}", context=context))
-
-    ns = SimpleNamespace(context=context, executor=executor, add=add, probe=probe)
-    try:
+    """A fresh rclpy context and executor (harness.ros_run.ros_session) on the session's domain or the
+    module's leased OWN_DOMAIN; nodes passed to `add` are destroyed at the end."""
+    with ros_session(getattr(request.module, "OWN_DOMAIN", None)) as ns:
         yield ns
-    finally:
-        executor.shutdown()
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture(scope="session")

@@ -101,6 +101,19 @@ def _stop_all(helpers, procs) -> list[tuple[str, str]]:
     return [helpers.stop_process(p) for p in procs]
 
 
+def _controller_on_a_trajectory_process(ros, helpers) -> tuple[list, ControllerNode, _Samples]:
+    """The trajectory node as a process, a controller node in this process (watchdog 60 s) holding its
+    trajectory, and a probe collecting states and answers."""
+    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}")]
+    controller = ros.add(ControllerNode(cli_args=_args(), context=ros.context,
+                                        parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)]))
+    samples = _Samples(ros.probe("fj_start_order_probe"))
+    if not helpers.spin_until(ros.executor, lambda: controller.controller is not None, WAIT_S):
+        outputs = _stop_all(helpers, procs)
+        raise AssertionError(f"awaited the trajectory from the trajectory node's process: {outputs}")
+    return procs, controller, samples
+
+
 def test_start_order_controller_long_before_plant_run_equals_simulate(ros, helpers):
     """Controller and trajectory node started CONTROLLER_LEAD_S before the plant: the controller takes the
     trajectory and waits (no state yet: its watchdog is not armed, nothing is published); the plant starts
@@ -139,13 +152,8 @@ def test_start_order_plant_restarted_mid_run_new_run_equals_simulate(ros, helper
     the new run's torques are simulate()'s bitwise. (The controller's watchdog is set long here: with the
     default 2 s a slower restart trips it first and the reason reads `after watchdog`, the same reset at
     k = 0.)"""
-    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}")]
-    controller = ros.add(ControllerNode(cli_args=_args(), context=ros.context,
-                                        parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)]))
+    procs, controller, samples = _controller_on_a_trajectory_process(ros, helpers)
     try:
-        samples = _Samples(ros.probe("fj_start_order_probe"))
-        assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, WAIT_S), (
-            "awaited the trajectory from the trajectory node's process")
         first = _plant(ros)
         assert helpers.spin_until(ros.executor, lambda: first.k >= 100, WAIT_S), (
             "awaited the first run's sample 100")
@@ -176,13 +184,8 @@ def test_start_order_trajectory_node_restarted_with_new_trajectory_mid_run(ros, 
     different trajectory (force target 40 N): the controller rebuilds on it when its latched message arrives
     and restarts bumplessly at the next state (`restarts: new trajectory`); the run completes and tracks the
     new force target."""
-    procs = [_start(helpers, "trajectory_node", "flexjoint_controller", f"duration_s:={DURATION_S}")]
-    controller = ros.add(ControllerNode(cli_args=_args(), context=ros.context,
-                                        parameter_overrides=[Parameter("watchdog_timeout_s", value=60.0)]))
+    procs, controller, samples = _controller_on_a_trajectory_process(ros, helpers)
     try:
-        samples = _Samples(ros.probe("fj_start_order_probe"))
-        assert helpers.spin_until(ros.executor, lambda: controller.controller is not None, WAIT_S), (
-            "awaited the first trajectory from the trajectory node's process")
         old = controller.controller
         plant = _plant(ros, watchdog_timeout_s=60.0)
         assert helpers.spin_until(ros.executor, lambda: plant.k >= 100, WAIT_S), "awaited the plant's k = 100"

@@ -10,8 +10,6 @@ stays unconfigured, the error names the parameter).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import rclpy
@@ -26,15 +24,9 @@ from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, topics
+from harness.ros_run import spin_until
 
 SERVICE_TIMEOUT_S = 20.0
-
-
-def _spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
-    return bool(predicate())
 
 
 class Lifecycle:
@@ -45,11 +37,11 @@ class Lifecycle:
         self.get = probe.create_client(GetState, f"/{node_name}/get_state")
         self.change = probe.create_client(ChangeState, f"/{node_name}/change_state")
         for client in (self.get, self.change):
-            assert _spin_until(executor, client.service_is_ready, SERVICE_TIMEOUT_S), client.srv_name
+            assert spin_until(executor, client.service_is_ready, SERVICE_TIMEOUT_S), client.srv_name
 
     def _call(self, client, request):
         future = client.call_async(request)
-        assert _spin_until(self.executor, future.done, SERVICE_TIMEOUT_S), f"no answer from {client.srv_name}"
+        assert spin_until(self.executor, future.done, SERVICE_TIMEOUT_S), f"no answer from {client.srv_name}"
         return future.result()
 
     def state(self) -> tuple[int, str]:
@@ -123,33 +115,33 @@ def test_lifecycle_transitions_through_the_services(ros):
     pubs["trajectory"].publish(conversions.trajectory_to_msg(
         build_trajectory(load_params("ideal")["flexjoint_trajectory"])))
     # inactive: the trajectory is taken (the controller is built), states are not answered
-    assert _spin_until(executor, lambda: controller.controller is not None, 10.0)
-    assert _spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, 10.0)
+    assert spin_until(executor, lambda: controller.controller is not None, 10.0)
+    assert spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, 10.0)
     _publish_sample(pubs, 0)
-    assert _spin_until(executor, lambda: controller.supervisor.unanswered_inactive == 1, 10.0)
+    assert spin_until(executor, lambda: controller.supervisor.unanswered_inactive == 1, 10.0)
     assert torques == []  # inactive: not answered
 
     assert lifecycle.set(Transition.TRANSITION_ACTIVATE)
     assert lifecycle.state() == (State.PRIMARY_STATE_ACTIVE, "active")
     for step in range(3):
         _publish_sample(pubs, step)
-        assert _spin_until(executor, lambda n=step + 1: len(torques) == n, 10.0), f"no answer to {step}"
+        assert spin_until(executor, lambda n=step + 1: len(torques) == n, 10.0), f"no answer to {step}"
     assert [(t.step, t.mode) for t in torques] == [(k, TorqueCommand.MODE_ANSWER) for k in range(3)]
 
     assert lifecycle.set(Transition.TRANSITION_DEACTIVATE)
     assert lifecycle.state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
-    assert _spin_until(executor, lambda: len(torques) == 4, 10.0), "no holding command at deactivate"
+    assert spin_until(executor, lambda: len(torques) == 4, 10.0), "no holding command at deactivate"
     hold = torques[3]
     assert hold.mode == TorqueCommand.MODE_HOLD and hold.step == 2
     stiffness = controller.supervisor.config.stiffness_n_m_per_rad
     np.testing.assert_array_equal(hold.torque, -stiffness * (THETA - PSI))
     _publish_sample(pubs, 3)
-    assert _spin_until(executor, lambda: controller.supervisor.unanswered_inactive == 2, 10.0)
+    assert spin_until(executor, lambda: controller.supervisor.unanswered_inactive == 2, 10.0)
     assert len(torques) == 4
 
     assert lifecycle.set(Transition.TRANSITION_ACTIVATE)
     _publish_sample(pubs, 4)
-    assert _spin_until(executor, lambda: len(torques) == 5, 10.0)
+    assert spin_until(executor, lambda: len(torques) == 5, 10.0)
     assert torques[4].mode == TorqueCommand.MODE_ANSWER and torques[4].step == 4
     assert controller.supervisor.restarts["after activate"] == 1
 
@@ -195,11 +187,11 @@ def test_a_new_trajectory_builds_only_the_controller_from_the_models_of_configur
     _, pubs, _ = _probe(context, add)
     params = load_params("ideal")["flexjoint_trajectory"]
     pubs["trajectory"].publish(conversions.trajectory_to_msg(build_trajectory(params)))
-    assert _spin_until(executor, lambda: controller.controller is not None, 10.0)
+    assert spin_until(executor, lambda: controller.controller is not None, 10.0)
     first = controller.controller
     longer = build_trajectory({**params, "trajectory.t2_s": 0.5})
     pubs["trajectory"].publish(conversions.trajectory_to_msg(longer))
-    assert _spin_until(executor, lambda: controller.controller is not first, 10.0)
+    assert spin_until(executor, lambda: controller.controller is not first, 10.0)
     second = controller.controller
     assert second.model is first.model and second.constraint is first.constraint  # no URDF parsed again
     assert second.trajectory.end_time_s > first.trajectory.end_time_s

@@ -11,86 +11,30 @@ from __future__ import annotations
 
 import os
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from flexjoint_controller.controller_node import ControllerNode
-from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.simulation import scenario_path, simulate
-from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
-from flexjoint_plant.plant_node import PlantNode
-from flexjoint_ros import conversions, topics
+from flexjoint_ros import conversions
+from harness.ros_run import WAIT_S, ros_session, run_nodes, spin_until
 
 SCENARIO = "mujoco_ideal"
 DURATION_S = 0.2  # the force rise (0-0.05 s) and the start of the motion along the plane
-WAIT_S = 20.0
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
 
-def _spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
-
-
 @pytest.fixture(scope="module")
 def mujoco_run():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    nodes = []
-    executor = SingleThreadedExecutor(context=context)
-    try:
-        params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
-        duration = [Parameter("duration_s", value=DURATION_S)]
-        got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench")}
-        collector = rclpy.create_node("fj_test_collector", context=context)
-        for msg_type, topic, key in (
-            (FlexJointState, topics.STATE, "state"),
-            (TorqueCommand, topics.TORQUE, "torque"),
-            (ControllerState, topics.CONTROLLER_STATE, "cs"),
-        ):
-            collector.create_subscription(
-                msg_type, topic, lambda m, key=key: got[key].__setitem__(m.step, m), topics.LOOP_QOS
-            )
-        collector.create_subscription(
-            WrenchStamped,
-            topics.CONTACT_WRENCH,
-            lambda m: got["wrench"].__setitem__(conversions.stamp_ns(m.header.stamp), m),
-            topics.LOOP_QOS,
-        )
-        nodes.append(collector)
-        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=duration, context=context)
-        controller = ControllerNode(cli_args=params_file, context=context)
-        nodes += [trajectory, controller]
-        for node in nodes:
-            executor.add_node(node)
-        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S), "no trajectory"
-        plant = PlantNode(
-            cli_args=params_file,
-            parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
-            context=context,
-        )
-        nodes.append(plant)
-        executor.add_node(plant)
-        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
-        assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
-        steps = plant.steps
-        _spin_until(executor, lambda: all(len(got[k]) >= steps for k in ("state", "torque", "cs")), WAIT_S)
-        yield {"got": got, "plant": plant, "controller": controller, "steps": steps}
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    duration = [Parameter("duration_s", value=DURATION_S)]
+    with ros_session() as ros:
+        run = run_nodes(ros, scenario_path(SCENARIO),
+                        {"flexjoint_trajectory": duration, "flexjoint_plant": duration})
+        spin_until(ros.executor, lambda: run.collected(("state", "torque", "cs")), WAIT_S)
+        yield {"got": run.got, "plant": run.plant, "controller": run.controller, "steps": run.steps}
 
 
 def test_the_node_runs_the_mujoco_plant_to_the_end(mujoco_run):
@@ -134,50 +78,23 @@ def test_the_node_on_mujoco_equals_simulate_bit_for_bit(mujoco_run):
 def test_realtime_mode_runs_the_mujoco_plant_on_the_wall_clock():
     """mode = realtime, h = 4 ms (gains scaled with h as in test_nodes_lockstep's realtime test; MuJoCo's
     0.25 ms timestep divides it): every tick is a sample, answered in time or counted as a miss."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
     h = [Parameter("h_s", value=0.004), Parameter("duration_s", value=0.1)]
-    nodes = []
-    states: dict[int, FlexJointState] = {}
-    try:
-        collector = rclpy.create_node("fj_test_collector", context=context)
-        collector.create_subscription(
-            FlexJointState, topics.STATE, lambda m: states.__setitem__(m.step, m), topics.LOOP_QOS
-        )
-        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=h, context=context)
-        gains = [Parameter("gains.alpha_rad_s", value=[12.5]), Parameter("gains.beta_rad_s", value=[150.0])]
-        controller = ControllerNode(cli_args=params_file, parameter_overrides=h[:1] + gains, context=context)
-        nodes += [collector, trajectory, controller]
-        for node in nodes:
-            executor.add_node(node)
-        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S)
-        plant = PlantNode(
-            cli_args=params_file,
-            parameter_overrides=h
-            + [Parameter("mode", value="realtime"), Parameter("wait_for_subscribers", value=1)],
-            context=context,
-        )
-        nodes.append(plant)
-        executor.add_node(plant)
+    gains = [Parameter("gains.alpha_rad_s", value=[12.5]), Parameter("gains.beta_rad_s", value=[150.0])]
+    with ros_session() as ros:
+        run = run_nodes(ros, scenario_path(SCENARIO), {
+            "flexjoint_trajectory": h, "flexjoint_controller": h[:1] + gains,
+            "flexjoint_plant": h + [Parameter("mode", value="realtime")]})
+        plant, states = run.plant, run.got["state"]
         assert type(plant._plant).__name__ == "MujocoPlant" and plant._plant.substeps == 16
-        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
-        assert plant.finished.done(), f"awaited the end of the realtime run (sample {plant.k})"
         assert not plant.failure
         assert (plant.steps, plant.k) == (26, 25)
         missed = list(plant.missed_steps)
         assert len(missed) == plant.misses and missed == sorted(set(missed))
-        assert _spin_until(executor, lambda: len(states) == plant.steps, WAIT_S)
+        assert spin_until(ros.executor, lambda: len(states) == plant.steps, WAIT_S)
         assert sorted(states) == list(range(plant.steps))
         # finite states to the end: the MuJoCo run did not diverge
         assert all(np.isfinite(states[k].theta).all() for k in states)
         print(f"\nrealtime on MuJoCo, h 4 ms: {plant.misses} misses {missed}")
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 # (-p assignment, parameter named in the error)

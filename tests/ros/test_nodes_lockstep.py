@@ -13,31 +13,25 @@ from __future__ import annotations
 
 import os
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 
 from flexjoint_controller.controller_node import ControllerNode
-from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_core.assembly import build_plant, build_trajectory, motion_start
 from flexjoint_core.contact_wrench import ContactWrench
 from flexjoint_core.simulation import load_params, scenario_path, simulate
-from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
+from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
-from flexjoint_plant.plant_node import PlantNode
 from flexjoint_ros import conversions, topics
+from harness.ros_run import WAIT_S, ros_session, run_nodes, spin_until
 
 SCENARIO = "ideal"
 DURATION_S = 0.3
 RTOL = 1e-12
-WAIT_S = 20.0  # deadline of a wait on another node (a busy machine stalls)
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 
@@ -75,24 +69,17 @@ def _node_overrides(case: str, node: str) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def _spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
-
-
-def _controller_probe(context, overrides=()):
+def _controller_probe(ros, overrides=()):
     """A controller node on the scenario file, and a probe node with a state/trajectory publisher and a
     torque/diagnostics subscriber."""
     from diagnostic_msgs.msg import DiagnosticArray
 
-    controller = ControllerNode(
+    controller = ros.add(ControllerNode(
         cli_args=["--ros-args", "--params-file", str(scenario_path(SCENARIO))],
         parameter_overrides=list(overrides),
-        context=context,
-    )
-    probe = rclpy.create_node("fj_test_probe", context=context)
+        context=ros.context,
+    ))
+    probe = ros.probe()
     got: dict[str, list] = {"torque": [], "diag": []}
     probe.create_subscription(TorqueCommand, topics.TORQUE, got["torque"].append, topics.LOOP_QOS)
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got["diag"].append, topics.DIAGNOSTICS_QOS)
@@ -115,17 +102,13 @@ def test_holding_torque_before_the_trajectory():
     """Without a trajectory the controller answers -K (theta - psi) and says WARN."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    controller, probe, pubs, got = _controller_probe(context)
-    try:
-        for node in (controller, probe):
-            executor.add_node(node)
-        assert _spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, WAIT_S)
+    with ros_session() as ros:
+        executor = ros.executor
+        controller, probe, pubs, got = _controller_probe(ros)
+        assert spin_until(executor, lambda: pubs["state"].get_subscription_count() > 0, WAIT_S)
         theta, psi, state = _state_at_rest(5)
         pubs["state"].publish(state)
-        assert _spin_until(executor, lambda: got["torque"] and got["diag"], WAIT_S)
+        assert spin_until(executor, lambda: got["torque"] and got["diag"], WAIT_S)
         assert got["torque"][0].step == 5
         stiffness = controller.supervisor.config.stiffness_n_m_per_rad
         np.testing.assert_array_equal(got["torque"][0].torque, -stiffness * (theta - psi))
@@ -133,34 +116,25 @@ def test_holding_torque_before_the_trajectory():
         assert status.level == DiagnosticStatus.WARN
         values = {kv.key: kv.value for kv in status.values}
         assert values["samples"] == "1" and values["trajectory"] == "none"
-    finally:
-        executor.shutdown()
-        for node in (controller, probe):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_a_failed_step_publishes_the_holding_torque_and_an_error():
     """max_iterations = 1 with a tiny tolerance: eq (29) cannot converge; no controller torque goes out."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
     overrides = [Parameter("max_iterations", value=1), Parameter("tolerance", value=1e-15)]
-    controller, probe, pubs, got = _controller_probe(context, overrides)
-    try:
-        for node in (controller, probe):
-            executor.add_node(node)
+    with ros_session() as ros:
+        executor = ros.executor
+        controller, probe, pubs, got = _controller_probe(ros, overrides)
         core = build_trajectory(load_params(SCENARIO)["flexjoint_trajectory"])
         pubs["trajectory"].publish(conversions.trajectory_to_msg(core))
-        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S)
+        assert spin_until(executor, lambda: controller.controller is not None, WAIT_S)
         failed_steps = []
         for step in range(4):  # from rest, z_1 = z_0 = 0 (bumpless start): the first step may converge
             theta, psi, state = _state_at_rest(step)
             errors_before = controller.supervisor.errors
             pubs["state"].publish(state)
-            assert _spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, WAIT_S)
+            assert spin_until(executor, lambda n=step + 1: len(got["torque"]) == n, WAIT_S)
             if controller.supervisor.errors > errors_before:
                 failed_steps.append(step)
                 stiffness = controller.supervisor.config.stiffness_n_m_per_rad
@@ -169,15 +143,10 @@ def test_a_failed_step_publishes_the_holding_torque_and_an_error():
         def errors():
             return [d.status[0] for d in got["diag"] if d.status[0].level == DiagnosticStatus.ERROR]
 
-        assert _spin_until(executor, errors, WAIT_S)
+        assert spin_until(executor, errors, WAIT_S)
         status = errors()[0]
         values = {kv.key: kv.value for kv in status.values}
         assert "did not converge" in values["last error"] and values["failed steps"] == "1"
-    finally:
-        executor.shutdown()
-        for node in (controller, probe):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_realtime_mode_runs_on_the_wall_clock():
@@ -185,30 +154,13 @@ def test_realtime_mode_runs_on_the_wall_clock():
 
     The gains are scaled with h (alpha h, beta h as 50, 600 rad/s at 1 ms): at h = 4 ms the scenario's
     alpha = 50, beta = 600 rad/s make the discrete loop unstable (simulate() fails at ~0.08 s too)."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    params_file = ["--ros-args", "--params-file", str(scenario_path(SCENARIO))]
     h = [Parameter("h_s", value=0.004), Parameter("duration_s", value=0.1)]
-    nodes = []
-    try:
-        trajectory = TrajectoryNode(cli_args=params_file, parameter_overrides=h, context=context)
-        gains = [Parameter("gains.alpha_rad_s", value=[12.5]), Parameter("gains.beta_rad_s", value=[150.0])]
-        controller = ControllerNode(cli_args=params_file, parameter_overrides=h[:1] + gains, context=context)
-        nodes += [trajectory, controller]
-        for node in nodes:
-            executor.add_node(node)
-        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S)
-        plant = PlantNode(
-            cli_args=params_file,
-            parameter_overrides=h
-            + [Parameter("mode", value="realtime"), Parameter("wait_for_subscribers", value=1)],
-            context=context,
-        )
-        nodes.append(plant)
-        executor.add_node(plant)
-        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
-        assert plant.finished.done(), f"awaited the end of the realtime run (sample {plant.k})"
+    gains = [Parameter("gains.alpha_rad_s", value=[12.5]), Parameter("gains.beta_rad_s", value=[150.0])]
+    with ros_session() as ros:
+        run = run_nodes(ros, scenario_path(SCENARIO), {
+            "flexjoint_trajectory": h, "flexjoint_controller": h[:1] + gains,
+            "flexjoint_plant": h + [Parameter("mode", value="realtime")]})
+        plant, controller = run.plant, run.controller
         assert not plant.failure
         assert (plant.steps, plant.k) == (26, 25)
         assert plant.wall_time_s >= 0.1 - 0.004  # the steady-clock timer paces the run
@@ -220,7 +172,7 @@ def test_realtime_mode_runs_on_the_wall_clock():
         # that missed its answer held an older torque, which the next state reports: a `torque not applied`
         # restart, unless that older torque was the controller's latest answer anyway (it came one tick late
         # and nothing newer had been sent), or the miss was the last tick (no next state): at most one a miss
-        assert _spin_until(executor, lambda: controller.supervisor.samples == plant.steps, WAIT_S), (
+        assert spin_until(ros.executor, lambda: controller.supervisor.samples == plant.steps, WAIT_S), (
             f"awaited the controller's answers to all {plant.steps} states: {controller.supervisor.samples}")
         sup = controller.supervisor
         assert sup.rejected == 0 and sup.errors == 0 and sup.holding == 0
@@ -231,11 +183,6 @@ def test_realtime_mode_runs_on_the_wall_clock():
         assert not_applied <= plant.misses - last_missed, (not_applied, missed)
         print(f"\nrealtime h 4 ms: {plant.misses} misses {missed}, {not_applied} 'torque not applied' "
               "restarts")
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 @pytest.fixture(scope="module", params=sorted(LOCKSTEP))
@@ -243,63 +190,13 @@ def lockstep_run(request):
     """Run the three nodes on the scenario file with duration_s (and the trajectory node's LOCKSTEP
     parameters) overridden; collect every sample."""
     case = request.param
-    scenario = LOCKSTEP[case][0]
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    nodes = []
-    executor = SingleThreadedExecutor(context=context)
-    try:
-        params_file = ["--ros-args", "--params-file", str(scenario_path(scenario))]
-        got: dict[str, dict[int, object]] = {name: {} for name in ("state", "torque", "cs", "wrench", "ref")}
-        collector = rclpy.create_node("fj_test_collector", context=context)
-        for msg_type, topic, key in (
-            (FlexJointState, topics.STATE, "state"),
-            (TorqueCommand, topics.TORQUE, "torque"),
-            (ControllerState, topics.CONTROLLER_STATE, "cs"),
-            (HybridReference, topics.REFERENCE, "ref"),
-        ):
-            collector.create_subscription(
-                msg_type, topic, lambda m, key=key: got[key].__setitem__(m.step, m), topics.LOOP_QOS
-            )
-        collector.create_subscription(
-            WrenchStamped,
-            topics.CONTACT_WRENCH,
-            lambda m: got["wrench"].__setitem__(conversions.stamp_ns(m.header.stamp), m),
-            topics.LOOP_QOS,
-        )
-        nodes.append(collector)
-        trajectory = TrajectoryNode(
-            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_trajectory"),
-            context=context,
-        )
-        controller = ControllerNode(
-            cli_args=params_file, parameter_overrides=_node_overrides(case, "flexjoint_controller"),
-            context=context,
-        )
-        nodes += [trajectory, controller]
-        for node in nodes:
-            executor.add_node(node)
-        # the controller must hold the trajectory before sample 0, as in simulate()
-        assert _spin_until(executor, lambda: controller.controller is not None, WAIT_S), "no trajectory"
-        plant = PlantNode(
-            cli_args=params_file,
-            parameter_overrides=_node_overrides(case, "flexjoint_plant")
-            + [Parameter("wait_for_subscribers", value=1)],
-            context=context,
-        )
-        nodes.append(plant)
-        executor.add_node(plant)
-        executor.spin_until_future_complete(plant.finished, timeout_sec=30.0)
-        assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
-        n_samples = plant.steps
-        keys = ("state", "torque", "cs", "ref")
-        _spin_until(executor, lambda: all(len(got[k]) >= n_samples for k in keys), WAIT_S)
-        yield {"got": got, "plant": plant, "controller": controller, "steps": n_samples, "case": case}
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    nodes = ("flexjoint_trajectory", "flexjoint_controller", "flexjoint_plant")
+    with ros_session() as ros:
+        run = run_nodes(ros, scenario_path(LOCKSTEP[case][0]),
+                        {node: _node_overrides(case, node) for node in nodes})
+        spin_until(ros.executor, run.collected, WAIT_S)
+        yield {"got": run.got, "plant": run.plant, "controller": run.controller, "steps": run.steps,
+               "case": case}
 
 
 def test_lockstep_run_is_complete(lockstep_run):

@@ -11,8 +11,6 @@ refused and counted; /diagnostics carried ERROR naming the rogue; the plant neve
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -28,16 +26,10 @@ from flexjoint_msgs.msg import ControllerState, FlexJointState, TorqueCommand
 from flexjoint_plant.gid_subscription import GidSubscription
 from flexjoint_plant.plant_node import PlantNode
 from flexjoint_ros import conversions, topics
+from harness.ros_run import spin_until
 
 SCENARIO = "ideal"
 DURATION_S = 0.3
-
-
-def _spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
 
 
 def test_rogue_torque_publisher_is_refused_counted_reported_and_changes_nothing():
@@ -72,7 +64,7 @@ def test_rogue_torque_publisher_is_refused_counted_reported_and_changes_nothing(
         nodes += [collector, rogue, trajectory, controller]  # the rogue's callbacks run first
         for node in nodes:
             executor.add_node(node)
-        assert _spin_until(executor, lambda: controller.controller is not None, 10.0), "no trajectory"
+        assert spin_until(executor, lambda: controller.controller is not None, 10.0), "no trajectory"
         plant = PlantNode(cli_args=params_file,
                           parameter_overrides=duration + [Parameter("wait_for_subscribers", value=1)],
                           context=context)
@@ -81,9 +73,9 @@ def test_rogue_torque_publisher_is_refused_counted_reported_and_changes_nothing(
         executor.spin_until_future_complete(plant.finished, timeout_sec=60.0)
         assert plant.finished.done(), f"plant did not finish: sample {plant.k}, misses {plant.misses}"
         steps = plant.steps
-        _spin_until(executor, lambda: len(got["state"]) >= steps and len(got["cs"]) >= steps, 5.0)
-        _spin_until(executor, lambda: len(torques) == 2 and min(map(len, torques.values())) >= steps, 5.0)
-        _spin_until(executor, lambda: diagnostics and diagnostics[-1].message.startswith("done"), 5.0)
+        spin_until(executor, lambda: len(got["state"]) >= steps and len(got["cs"]) >= steps, 5.0)
+        spin_until(executor, lambda: len(torques) == 2 and min(map(len, torques.values())) >= steps, 5.0)
+        spin_until(executor, lambda: diagnostics and diagnostics[-1].message.startswith("done"), 5.0)
 
         # the loop is exactly the undisturbed one
         ref = simulate(SCENARIO, {"flexjoint_plant": {"duration_s": DURATION_S},
@@ -154,12 +146,12 @@ def test_actuator_limit_clips_a_paired_command_like_a_drive():
         nodes.append(plant)
         for node in nodes:
             executor.add_node(node)
-        assert _spin_until(executor, lambda: 0 in states, 10.0)
+        assert spin_until(executor, lambda: 0 in states, 10.0)
         setup = build_plant(load_params(SCENARIO)["flexjoint_plant"])
         static = setup.robot.K * (setup.state0.psi - setup.state0.theta)
         command = static + np.array([900.0, 0.0, 0.0])
         pub.publish(conversions.torque_command_msg(0, states[0].header.stamp, command))
-        assert _spin_until(executor, lambda: 1 in states, 10.0)
+        assert spin_until(executor, lambda: 1 in states, 10.0)
         clipped = np.clip(command, -600.0, 600.0)
         assert clipped[0] == 600.0 and plant._limit.limited == 1
         assert plant._limit.peak_request_nm == command[0]

@@ -29,6 +29,7 @@ from flexjoint_bag.bag_reader import read_bag, read_bag_unfinished, topic_counts
 from flexjoint_bag.recorder import FlexJointRecorder, RecorderConfigError, ready_file_path
 from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_msgs.msg import FlexJointState, HybridTrajectory, TrajectoryChannel, TrajectorySegment
+from harness.ros_run import spin_until
 
 DOMAIN_ID = lease_domains(1).id  # this module's own domain, leased for the session
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -81,17 +82,8 @@ def _latched() -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _spin_until(executor, predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.01)
-    return True
-
-
 def _wait_matched(executor, publisher, timeout_s: float = 30.0) -> None:
-    assert _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout_s), \
+    assert spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout_s), \
         f"no subscription matched {publisher.topic_name} within {timeout_s} s"
 
 
@@ -119,7 +111,7 @@ def test_recorder_in_process_records_every_reliable_and_latched_message(context,
         for i in range(n):
             state_pub.publish(_state(i))
         expected = {state_topic: n, traj_topic: 1}
-        recorded = _spin_until(executor, lambda: recorder.message_counts == expected, 10.0)
+        recorded = spin_until(executor, lambda: recorder.message_counts == expected, 10.0)
         assert recorded, recorder.message_counts
         elapsed = time.perf_counter() - t0
     finally:
@@ -164,9 +156,9 @@ def test_recorder_sim_time_stamps_log_time_with_clock(context, publisher_node, t
         _wait_matched(executor, clock_pub)
         _wait_matched(executor, state_pub)
         clock_pub.publish(Clock(clock=Time(sec=42, nanosec=123)))
-        assert _spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == sim_ns, 5.0)
+        assert spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == sim_ns, 5.0)
         state_pub.publish(_state(3))
-        assert _spin_until(executor, lambda: recorder.message_counts[topic] == 1, 5.0)
+        assert spin_until(executor, lambda: recorder.message_counts[topic] == 1, 5.0)
     finally:
         executor.remove_node(recorder)
         recorder.close()

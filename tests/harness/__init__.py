@@ -1,0 +1,1 @@
+"""Helpers shared by the test folders (on sys.path through pytest.ini's `pythonpath = tests`)."""
