@@ -52,24 +52,13 @@ pace=$(as_double "${FLEXJOINT_PACE:-0.0}")
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/scripts/fastdds_localhost_discovery.xml}"
 
-topics=(
-  /clock:rosgraph_msgs/msg/Clock
-  /flexjoint/state:flexjoint_msgs/msg/FlexJointState
-  /joint_states:sensor_msgs/msg/JointState
-  /flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped
-  /flexjoint/torque:flexjoint_msgs/msg/TorqueCommand
-  /flexjoint/controller_state:flexjoint_msgs/msg/ControllerState
-  /flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory
-  /flexjoint/reference:flexjoint_msgs/msg/HybridReference
-  /diagnostics:diagnostic_msgs/msg/DiagnosticArray
-)
-# published by the controller and the trajectory node (the recorder must have matched them before sample 0)
-controller_topics=(/flexjoint/torque /flexjoint/controller_state /flexjoint/reference /flexjoint/trajectory)
-# one message per sample of the plant in a complete bag (besides: /flexjoint/trajectory once, /diagnostics)
-per_sample_topics=(/clock /flexjoint/state /joint_states /flexjoint/contact_wrench /flexjoint/torque
-  /flexjoint/controller_state /flexjoint/reference)
-topics_param="[$(printf '"%s",' "${topics[@]}")"
-topics_param="${topics_param%,}]"
+# the recorded topics (all of flexjoint_ros.topics), those the controller and the trajectory node publish (the
+# recorder must have matched them before sample 0) and those with one message per sample in a complete bag
+topics_param=$(python -m flexjoint_ros.topics recorder-param)
+mapfile -t controller_topics < <(python -m flexjoint_ros.topics controller-side)
+mapfile -t per_sample_topics < <(python -m flexjoint_ros.topics per-sample)
+[ "${#per_sample_topics[@]}" -gt 0 ] && [ "${#controller_topics[@]}" -gt 0 ] || {
+  echo "[demo] python -m flexjoint_ros.topics failed: run scripts/setup.sh" >&2; exit 1; }
 
 log() { echo "[demo] $*"; }
 

@@ -217,12 +217,7 @@ if [ -n "$h" ]; then
   for node in flexjoint_plant flexjoint_controller flexjoint_trajectory; do node_params+=(-p "$node:h_s:=$h"); done
   node_params+=(-p "flexjoint_controller:gains.alpha_rad_s:=[$alpha]" -p "flexjoint_controller:gains.beta_rad_s:=[$beta]")
 fi
-topics='["/clock:rosgraph_msgs/msg/Clock","/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
-"/joint_states:sensor_msgs/msg/JointState","/flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped",
-"/flexjoint/torque:flexjoint_msgs/msg/TorqueCommand","/flexjoint/controller_state:flexjoint_msgs/msg/ControllerState",
-"/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory","/flexjoint/reference:flexjoint_msgs/msg/HybridReference",
-"/diagnostics:diagnostic_msgs/msg/DiagnosticArray"]'
-topics=${topics//$'\n'/}
+topics=$(python -m flexjoint_ros.topics recorder-param)  # every topic of the loop
 before=$(counters)
 
 start_node recorder "$ns_robot" "$xml_robot" "$(exe flexjoint_bag recorder)" "${ros_args[@]}" \

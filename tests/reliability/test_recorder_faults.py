@@ -36,6 +36,7 @@ from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
 from flexjoint_plant.plant_node import PlantNode
+from flexjoint_ros import topics
 
 DURATION_S = 0.5
 SAMPLES = int(round(DURATION_S / 0.001)) + 1
@@ -47,26 +48,13 @@ WAIT_S = 60.0  # deadline of a wait on the recorders or the loop (a busy machine
 AT_ONCE_S = 20.0  # a refused start exits within this: measured ~1 s (the imports), 5-10 s on a loaded machine
 # a domain of its own (leased for the session): a killed recorder stays in the graph for its lease (20 s)
 OWN_DOMAIN = lease_domains(1).id
-TOPICS = [
-    "/clock:rosgraph_msgs/msg/Clock",
-    "/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
-    "/joint_states:sensor_msgs/msg/JointState",
-    "/flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped",
-    "/flexjoint/torque:flexjoint_msgs/msg/TorqueCommand",
-    "/flexjoint/controller_state:flexjoint_msgs/msg/ControllerState",
-    "/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory",
-    "/flexjoint/reference:flexjoint_msgs/msg/HybridReference",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
-]
-PER_SAMPLE = ["/clock", "/flexjoint/state", "/joint_states", "/flexjoint/contact_wrench", "/flexjoint/torque",
-              "/flexjoint/controller_state", "/flexjoint/reference"]
+PER_SAMPLE = topics.PER_SAMPLE
 
 
 def _recorder(helpers, tmp, name, chunk=None, fsize=None, bag=None):
     bag = tmp / name if bag is None else bag
-    topics = ", ".join(f'"{t}"' for t in TOPICS)
     cmd = [helpers.executable("flexjoint_bag", "recorder"), "--ros-args", "--disable-external-lib-logs",
-           "-p", f"output_dir:={bag}", "-p", f"topics:=[{topics}]",
+           "-p", f"output_dir:={bag}", "-p", f"topics:={topics.recorder_topics_param()}",
            "-p", 'transient_local_topics:=["/flexjoint/trajectory"]']
     if chunk:
         cmd += ["-p", f"chunk_size_bytes:={chunk}"]

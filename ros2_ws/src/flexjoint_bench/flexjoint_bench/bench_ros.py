@@ -23,18 +23,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-# the topics `make demo` records (scripts/run_demo.sh)
-RECORDED_TOPICS = (
-    "/clock:rosgraph_msgs/msg/Clock",
-    "/flexjoint/state:flexjoint_msgs/msg/FlexJointState",
-    "/joint_states:sensor_msgs/msg/JointState",
-    "/flexjoint/contact_wrench:geometry_msgs/msg/WrenchStamped",
-    "/flexjoint/torque:flexjoint_msgs/msg/TorqueCommand",
-    "/flexjoint/controller_state:flexjoint_msgs/msg/ControllerState",
-    "/flexjoint/trajectory:flexjoint_msgs/msg/HybridTrajectory",
-    "/flexjoint/reference:flexjoint_msgs/msg/HybridReference",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
-)
+from flexjoint_ros import topics as ros_topics
+
 DONE_RE = re.compile(
     r"done: (\d+) samples, (\d+) misses, (\d+) ignored commands, .*?wall time ([\d.]+) s, (\d+) steps/s"
 )
@@ -227,7 +217,7 @@ def lockstep_nodes(
         if recorder:
             if bag.exists():
                 shutil.rmtree(bag)
-            topics = "[" + ",".join(f'"{t}"' for t in RECORDED_TOPICS) + "]"
+            topics = ros_topics.recorder_topics_param()  # what `make demo` records
             procs["recorder"] = start(
                 node_command("flexjoint_bag", "recorder")
                 + ros_args

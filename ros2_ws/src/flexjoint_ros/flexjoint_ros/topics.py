@@ -59,3 +59,50 @@ DIAGNOSTICS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """Subscriptions to /diagnostics, as diagnostic_updater publishes it (ours publish with RECORDED_QOS)."""
+
+TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    STATE: "flexjoint_msgs/msg/FlexJointState",
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    CONTACT_WRENCH: "geometry_msgs/msg/WrenchStamped",
+    TORQUE: "flexjoint_msgs/msg/TorqueCommand",
+    CONTROLLER_STATE: "flexjoint_msgs/msg/ControllerState",
+    TRAJECTORY: "flexjoint_msgs/msg/HybridTrajectory",
+    REFERENCE: "flexjoint_msgs/msg/HybridReference",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+"""Every topic of the loop and its message type."""
+
+RECORDED = tuple(TYPES)
+"""What a run records (scripts/run_demo.sh, scripts/two_hosts.sh, the ROS benchmark): every topic."""
+
+PER_SAMPLE = (CLOCK, STATE, JOINT_STATES, CONTACT_WRENCH, TORQUE, CONTROLLER_STATE, REFERENCE)
+"""One message per sample of the plant in a complete bag (besides: the trajectory once, /diagnostics)."""
+
+CONTROLLER_SIDE = (TORQUE, CONTROLLER_STATE, REFERENCE, TRAJECTORY)
+"""Published by the controller and the trajectory node: the recorder must match them before sample 0."""
+
+
+def recorder_topics_param(names: tuple[str, ...] = RECORDED) -> str:
+    """The recorder's `topics` parameter as a command line gives it: ["name:type", ...]."""
+    return "[" + ",".join(f'"{name}:{TYPES[name]}"' for name in names) + "]"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m flexjoint_ros.topics recorded|per-sample|controller-side`: the names, one a line, for the
+    shell scripts; `recorder-param`: the recorder's `topics` parameter."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m flexjoint_ros.topics", description=main.__doc__)
+    parser.add_argument("what", choices=("recorded", "per-sample", "controller-side", "recorder-param"))
+    what = parser.parse_args(argv).what
+    if what == "recorder-param":
+        print(recorder_topics_param())
+    else:
+        names = {"recorded": RECORDED, "per-sample": PER_SAMPLE, "controller-side": CONTROLLER_SIDE}[what]
+        print("\n".join(names))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
