@@ -27,8 +27,14 @@ from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference,
 from flexjoint_plant.plant_node import PlantNode
 from flexjoint_ros import conversions, topics
 
+INSTALL = Path(__file__).resolve().parents[2] / "ros2_ws" / "install"
 WAIT_S = 20.0  # deadline of a wait on another node (a busy machine stalls)
 RUN_TIMEOUT_S = 30.0  # deadline of a plant's run in process
+
+
+def executable(pkg: str, exe: str) -> str:
+    """The installed console script, as `ros2 run pkg exe` would start it."""
+    return str(INSTALL / pkg / "lib" / pkg / exe)
 
 
 def spin_until(executor, predicate: Callable[[], Any], timeout_s: float) -> bool:

@@ -26,17 +26,12 @@ from flexjoint_core.sampled_plant import Eq30Plant
 from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_ros import conversions, topics
-from harness.ros_run import ros_session, spin_for, spin_until
+from harness.ros_run import executable, ros_session, spin_for, spin_until
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros2_ws" / "install"
 DISCOVERY_PROFILE = ROOT / "scripts" / "fastdds_localhost_discovery.xml"
 os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(DISCOVERY_PROFILE))
-
-
-def executable(pkg: str, exe: str) -> str:
-    """The installed console script, as `ros2 run pkg exe` would start it."""
-    return str(INSTALL / pkg / "lib" / pkg / exe)
 
 
 def params_file_args(scenario: str = "ideal") -> list[str]:

@@ -58,7 +58,12 @@ from flexjoint_core.trajectory import (
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, diagnostics, node_main, topics
-from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
+from flexjoint_ros.parameters import (
+    build_robot,
+    declare_and_validate,
+    node_config_error,
+    warn_ignored_overrides,
+)
 from flexjoint_ros.publishing import BackPressurePublisher
 
 NODE_NAME = "flexjoint_controller"
@@ -150,6 +155,7 @@ class ControllerNode(LifecycleNode):
 
     def _configure(self) -> None:
         p = declare_and_validate(self, parameters.CONTROLLER + CONTROLLER_NODE)
+        self.ignored_parameters = warn_ignored_overrides(self)  # typing errors: WARN
         self.params = p
         # the controller's model (with its model error), built once; its surface, gains, config
         model = build_robot(

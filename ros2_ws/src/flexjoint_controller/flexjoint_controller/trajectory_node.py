@@ -31,7 +31,12 @@ from flexjoint_core.trajectory import HybridTrajectory
 from flexjoint_core.trajectory_file import trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
-from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
+from flexjoint_ros.parameters import (
+    build_robot,
+    declare_and_validate,
+    node_config_error,
+    warn_ignored_overrides,
+)
 
 NODE_NAME = "flexjoint_trajectory"
 
@@ -55,6 +60,7 @@ class TrajectoryNode(Node):
 
     def _configure(self) -> None:
         p = declare_and_validate(self, parameters.TRAJECTORY + TRAJECTORY_NODE)
+        self.ignored_parameters = warn_ignored_overrides(self)  # typing errors: WARN
         self.params = p
         if p["trajectory.segments_path"]:
             self.trajectory = load_segments(p["trajectory.segments_path"])

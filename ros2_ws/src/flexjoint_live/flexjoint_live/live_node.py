@@ -110,6 +110,7 @@ class LiveNode(Node):
 
     def _configure(self) -> None:
         p = project.declare_and_validate(self, parameters.COMMON + LIVE_NODE)
+        self.ignored_parameters = project.warn_ignored_overrides(self)  # typing errors: WARN
         robot = assembly.build_robot(p)
         constraint, task = assembly.build_surface(p, robot, assembly.initial_pose(p, robot))
         style = SceneStyle(force_arrow_m_per_n=p["force_arrow_m_per_n"])

@@ -29,7 +29,7 @@ from flexjoint_msgs.msg import (
 from flexjoint_ros import topics
 from flexjoint_ros.conversions import stamp_ns, trajectory_from_msg
 from flexjoint_ros.node_main import main as node_main
-from flexjoint_ros.parameters import declare_and_validate
+from flexjoint_ros.parameters import declare_and_validate, warn_ignored_overrides
 
 __all__ = [
     "FORWARDED_TOPICS",
@@ -46,6 +46,7 @@ __all__ = [
     "topics",
     "trajectory_from_msg",
     "type_name",
+    "warn_ignored_overrides",
 ]
 
 FORWARDED_TOPICS: tuple[tuple[str, type], ...] = (

@@ -102,7 +102,12 @@ from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.pairing import TorqueInput
 from flexjoint_plant.plant_parameters import PLANT_NODE
 from flexjoint_ros import conversions, diagnostics, node_main, topics
-from flexjoint_ros.parameters import build_robot, declare_and_validate, node_config_error
+from flexjoint_ros.parameters import (
+    build_robot,
+    declare_and_validate,
+    node_config_error,
+    warn_ignored_overrides,
+)
 from flexjoint_ros.publishing import BackPressurePublisher, BackPressureTimeout
 
 NODE_NAME = "flexjoint_plant"
@@ -130,6 +135,7 @@ class PlantNode(Node):
     # ------------------------------------------------------------------------------------ configure
     def _configure(self) -> None:
         p = declare_and_validate(self, parameters.PLANT + PLANT_NODE)
+        self.ignored_parameters = warn_ignored_overrides(self)  # typing errors: WARN
         self.params = p
         robot = build_robot(p)  # once; refuses bad robot files, naming the node's parameters
         try:

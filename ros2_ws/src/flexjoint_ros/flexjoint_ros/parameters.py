@@ -21,6 +21,7 @@ the node's parameters (`robot.urdf_path`, `robot.flexibility_path[joints.joint1.
 
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Any
 
@@ -159,6 +160,31 @@ def declare_and_validate(node: Node, table: tuple[parameters.ParamSpec, ...]) ->
             raise ConfigError(spec.name, given, accepted) from None
         values[spec.name] = _python_value(param.value)
     return parameters.validate(table, values)
+
+
+def ignored_overrides(node: Node) -> tuple[str, ...]:
+    """Names set for this node (params file, `-p`, parameter_overrides) that it does not declare and that no
+    table of flexjoint_core.parameters declares: typing errors, which rclpy ignores without a word.
+
+    A name of another node's core table is not counted: a `/**` section holds the parameters of every node.
+    """
+    shared = {spec.name for table in parameters.NODE_TABLES.values() for spec in table}
+    overrides = getattr(node, "_parameter_overrides", {})
+    return tuple(sorted(name for name in overrides if not node.has_parameter(name) and name not in shared
+                        and not name.startswith("qos_overrides.")))
+
+
+def warn_ignored_overrides(node: Node) -> tuple[str, ...]:
+    """Log one WARN per ignored_overrides() name, with the closest declared name; returns the names."""
+    names = ignored_overrides(node)
+    declared = [name for name in getattr(node, "_parameters", {})]
+    for name in names:
+        close = difflib.get_close_matches(name, declared, n=1)
+        hint = f"; did you mean {close[0]}?" if close else ""
+        node.get_logger().warning(
+            f"parameter {name} is set (params file or -p) but {node.get_name()} has no such parameter: "
+            f"ignored{hint}")
+    return names
 
 
 def _override_value(node: Node, name: str) -> Any:
