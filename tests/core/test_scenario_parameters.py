@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from flexjoint_core.cli import main as flexjoint_sim
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.orientation import OrientationTask
 from flexjoint_core.robot_files import example_robot_data_dir, resolve_robot_file
-from flexjoint_core.simulation import load_params
+from flexjoint_core.simulation import load_params, scenario_path
 from flexjoint_core.surface_assembly import task_row_kinds
 from flexjoint_core.surfaces import CylinderConstraint, PlaneConstraint, SphereConstraint
 
@@ -228,3 +229,21 @@ def test_explicit_reference_orientation_equal_to_the_start_gives_zero_coordinate
     tilted = build_plant(plant_params("panda_table", task__orientation__reference_rpy_deg=[170.0, 0.0, 0.0]))
     y_tilted = motion_start(tilted.task, tilted.robot, tilted.state0.theta)
     assert y_tilted[2] == pytest.approx(np.sin(np.radians(10.0)), abs=1e-12)  # 10 deg about the reference x
+
+
+def test_a_shared_name_no_table_declares_warns_and_is_not_used(tmp_path, capsys):
+    """A `/**` typing error is named (a UserWarning, as the nodes log a WARN); the run uses the defaults."""
+    text = scenario_path("ideal").read_text().replace("    duration_s: 1.0", "    duraton_s: 0.2")
+    path = tmp_path / "typo.yaml"
+    path.write_text(text)
+    with pytest.warns(UserWarning, match=r"/\*\* parameter duraton_s is declared by no node table"):
+        params = load_params(str(path))
+    assert params["flexjoint_plant"]["duration_s"] == 1.0  # the default, not 0.2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the scenario files themselves hold no such name
+        for name in ("ideal", "model_error_integral_consistent", "mujoco_ideal", "panda_table", "ur5_table"):
+            load_params(name)
+    assert flexjoint_sim([str(path), "--out", str(tmp_path / "typo.npz")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"flexjoint-sim: warning: {path}: /** parameter duraton_s is declared by no node table of "
+                   "the simulation (a typing error, or a node-only parameter): ignored"]

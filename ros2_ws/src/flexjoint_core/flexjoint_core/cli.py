@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 import yaml
 
@@ -47,7 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     try:
-        res = simulate(args.scenario, _overrides(args.set))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UserWarning)
+            res = simulate(args.scenario, _overrides(args.set))
+        for warning in caught:  # e.g. a /** name no table declares: one line each, as the nodes' WARN
+            print(f"flexjoint-sim: warning: {warning.message}", file=sys.stderr)
     except (ConfigError, ConvergenceError, ValueError) as exc:
         print(f"flexjoint-sim: {exc}", file=sys.stderr)
         return 2

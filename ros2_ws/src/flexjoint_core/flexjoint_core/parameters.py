@@ -8,6 +8,7 @@ one-line ConfigError naming the parameter and what is accepted.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -482,7 +483,9 @@ def validate(table: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> dict[st
 def load_scenario_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a ROS 2 parameter file (`/**` and per-node `ros__parameters`) into {node: {param: value}}.
 
-    `/**` values apply to every node whose table declares them. Nothing ROS is imported.
+    `/**` values apply to every node whose table declares them; a `/**` name no table declares (a typing
+    error, or a parameter of a node's own table such as a watchdog) is not used here and raises a
+    UserWarning naming it, as the nodes log one. Nothing ROS is imported.
     """
     path = Path(path)
     try:
@@ -494,6 +497,10 @@ def load_scenario_file(path: str | Path) -> dict[str, dict[str, Any]]:
     if not isinstance(doc, dict):
         raise ConfigError("params_file", str(path), "a mapping of node names to ros__parameters")
     common = (doc.get("/**") or {}).get("ros__parameters", {}) or {}
+    declared = {spec.name for table in NODE_TABLES.values() for spec in table}
+    for name in sorted(set(common) - declared):
+        warnings.warn(f"{path}: /** parameter {name} is declared by no node table of the simulation "
+                      "(a typing error, or a node-only parameter): ignored", UserWarning, stacklevel=2)
     out: dict[str, dict[str, Any]] = {}
     for node, table in NODE_TABLES.items():
         names = {s.name for s in table}
