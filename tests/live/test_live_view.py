@@ -168,6 +168,10 @@ def test_client_receives_every_state_of_the_run_as_the_bag_holds_it(watched_run)
     print(f"\nlive view: {len(live)} of {SAMPLES} states; missing {sorted(set(range(SAMPLES)) - set(steps))}")
     assert live, f"no state reached the client: {output}"
     assert steps == sorted(set(steps)) and set(steps) <= set(range(SAMPLES))
+    # what it may miss is the start (its subscription matches the plant's writer a moment after sample 0);
+    # between the first and the last state it forwards none is lost: the writers are KEEP_ALL (a slow reader
+    # holds them up), its reader keeps 1000 and the WebSocket backlog 8192 messages, for 201 samples
+    assert steps == list(range(steps[0], steps[-1] + 1)), f"states lost mid-run: {len(live)} of {SAMPLES}"
     assert all(payload == by_step[step] for payload, step in zip(live, steps, strict=True))  # the CDR bytes
     for live_msg in decoded:
         bag_msg = deserialize_message(by_step[live_msg.step], FlexJointState)
