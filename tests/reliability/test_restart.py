@@ -7,10 +7,18 @@ z and Gamma from the measured state, with the rates y''' and lambda' of its mode
 FlexJointState.torque reports); an answer the plant did not take (late) shows as another held torque in the
 next state, and the controller restarts from that state too.
 
-Bound (issue 10): the torque step at the restart is at most the largest sample-to-sample step of the same run
-undisturbed (simulate(), 46.5 N m, at k = 1) plus 20 N m, however many samples the plant held. In the core
-emulation (outages of 1-30 samples at 60, 120 and 250 ms) the step is 2-32 N m with the rates, 40-615 N m
-without them. Measured here: 3.0 N m after 9 held samples.
+Bound (issue 10): the torque step at the restart (each sample whose answer the plant took after one it did
+not) is at most the largest sample-to-sample step of the same run undisturbed (simulate(), 46.5 N m, at
+k = 1) plus 20 N m, however many samples the plant held. In the core emulation (outages of 1-30 samples at
+60, 120 and 250 ms) the step is 2-32 N m with the rates, 40-615 N m without them. Measured here: 3.0 N m
+after 9 held samples.
+
+After the restart the controller removes the error the outage built up, with the paper's gains: two samples
+later the torque steps by 51 N m after 9 held samples, 157 N m after 16, 417 N m after 30 (core emulation at
+120 ms; docs/reliability.md section 4). That recovery depends on how long the plant held, i.e. on how fast the
+new process started, so it is not bounded here; it is checked exactly instead: every answer the plant took
+from the restart on equals, bit for bit, what the core's LoopSupervisor answers to the same states (a fresh
+supervisor fed the states the plant published from the new controller's first step on).
 """
 
 from __future__ import annotations
@@ -24,16 +32,23 @@ import pytest
 from rclpy.parameter import Parameter
 
 from flexjoint_bag.ros_domain import lease_domains
+from flexjoint_core import assembly
 from flexjoint_core.assembly import build_controller, build_trajectory
 from flexjoint_core.simulation import load_params, scenario_path, simulate
+from flexjoint_core.supervision import LoopSupervisor, SupervisorConfig
 from flexjoint_plant.plant_node import PlantNode
 
 DURATION_S = 0.4
 KILL_AT = 120  # kill the controller once the plant is at this sample (mid-motion: the motion starts at 50)
 TIMEOUT_S = 0.3  # the plant's lockstep timeout: one miss per 0.3 s while no controller answers
 JUMP_ALLOWANCE_NM = 20.0  # over the undisturbed run's largest sample-to-sample torque step (issue 10)
-EY_BOUND_M = 1e-3  # |y - y_d| from 20 samples after the restart on: about 2x the 0.3-0.5 mm measured
-ELAM_BOUND_N = 0.3  # |lambda - lambda_d| likewise: about 2x the 0.07-0.14 N measured
+# the recovery, over the last END_SAMPLES of the run: the core emulation (kill at 120) gives |y - y_d| 0.008,
+# 0.009, 0.022, 0.076, 0.198 mm and |lambda - lambda_d| 0.0017-0.0021 N after 9, 16, 30, 40, 60 held samples;
+# the bounds are about twice the values at 60 (a new controller 18 s late, the most the test allows)
+END_SAMPLES = 50
+MAX_HELD = 60
+EY_END_BOUND_M = 4e-4
+ELAM_END_BOUND_N = 5e-3
 # a domain of its own (leased for the session): a killed node stays in the graph for its lease (20 s)
 OWN_DOMAIN = lease_domains(1).id
 
@@ -56,11 +71,35 @@ def _wait_for_line(executor, helpers, path, pattern, proc, timeout_s=20.0):
     assert helpers.spin_until(executor, seen, timeout_s), f"{path.name}: no {pattern!r}:\n{path.read_text()}"
 
 
+def _core_answers(published, applied, started, n) -> dict[int, np.ndarray]:
+    """What a fresh LoopSupervisor (the controller node's decisions, ROS-free) answers to the states the plant
+    published from sample `started` on, each reporting the torque the plant held before it."""
+    params = load_params("ideal")
+    cp = params["flexjoint_controller"]
+    parts = assembly.build_controller_parts(cp)
+    config = SupervisorConfig(h_s=cp["h_s"], n=parts.model.n, m=parts.constraint.m,
+                              stiffness_n_m_per_rad=np.array(parts.model.K), force_source=cp["force_source"],
+                              watchdog_timeout_s=2.0)  # not consulted: the core is given no wall time
+    sup = LoopSupervisor(config, lambda t: assembly.build_controller(cp, t, parts))
+    traj = build_trajectory(load_params("ideal", {"flexjoint_trajectory": {"duration_s": DURATION_S}})[
+        "flexjoint_trajectory"])
+    sup.offer_trajectory(traj, 0.0)
+    answers = {}
+    for k in range(started, n):
+        theta, theta_dot, psi, psi_dot, lam = published[k]
+        out = sup.offer_state(k, int(round(k * 1e6)), theta, theta_dot, psi, psi_dot, lam, 0.0,
+                              np.asarray(applied[k - 1]))
+        assert out.command is not None, f"the core supervisor did not answer sample {k}"
+        answers[k] = np.asarray(out.command.torque)
+    return answers
+
+
 @pytest.mark.multiprocess
 def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     procs = []
     applied: dict[int, np.ndarray] = {}  # the torque the plant held over [t_k, t_k+1]
     measured: dict[int, tuple] = {}  # theta, theta_dot, lambda at t_k
+    published: dict[int, tuple] = {}  # the state of sample k as the plant published it
     answered: set[int] = set()  # samples whose answer the plant accepted
     try:
         procs.append(_start(helpers, "trajectory_node", tmp_path / "trajectory.log",
@@ -79,6 +118,8 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
             k, state = plant.k, plant._state
             applied[k] = np.array(torque)
             measured[k] = (state.theta.copy(), state.theta_dot.copy(), float(plant._lam[0]))
+            published[k] = (state.theta.copy(), state.theta_dot.copy(), state.psi.copy(),
+                            state.psi_dot.copy(), np.array(plant._lam))
             if plant.misses == misses[0]:
                 answered.add(k)
             misses[0] = plant.misses
@@ -123,22 +164,33 @@ def test_controller_crash_sigkill_restart_is_bumpless(ros, helpers, tmp_path):
     bound = largest_step + JUMP_ALLOWANCE_NM
     before = np.array([applied[k] for k in range(1, last_old + 1)])
     typical = np.abs(np.diff(before, axis=0)).max(axis=1)
-    # every sample-to-sample step of the run, the restarts after late answers (if any) and the crash included
+    # the step at every restart the plant saw: an answer taken after a sample it held (the crash, and a late
+    # answer of the new controller, if any)
+    restarts = [k for k in sorted(answered) if k > killed_at and k - 1 not in answered]
+    restart_steps = {k: float(np.abs(applied[k] - applied[k - 1]).max()) for k in restarts}
+    assert restarts[0] == first_new and max(restart_steps.values()) <= bound, (restart_steps, bound)
+    # the recovery after it: every answer the plant took equals the core's, fed the same states
+    emulated = _core_answers(published, applied, started, n)
+    for k in (k for k in sorted(answered) if k >= first_new):
+        np.testing.assert_array_equal(applied[k], emulated[k], err_msg=f"sample {k}")
     steps = np.abs(np.diff(np.array([applied[k] for k in range(n)]), axis=0)).max(axis=1)
-    assert steps.max() <= bound, (int(steps.argmax()) + 1, steps.max(), bound)
+    recovery = float(steps[first_new:].max())
 
     params = load_params("ideal")
     ctl = build_controller(params["flexjoint_controller"], build_trajectory(params["flexjoint_trajectory"]))
     traj = build_trajectory(params["flexjoint_trajectory"])
-    tail = range(first_new + 20, n)
+    assert len(unanswered) <= MAX_HELD, f"{len(unanswered)} samples held: the new controller came that late"
+    tail = range(n - END_SAMPLES, n)
     ey = max(np.abs(ctl.motion_coordinates(measured[k][0], measured[k][1], k * 1e-3)[0]
                     - traj.motion_derivatives(k * 1e-3)[0]).max() for k in tail)
     elam = max(abs(measured[k][2] - traj.force_derivatives(k * 1e-3)[0, 0]) for k in tail)
     print(f"\ncontroller killed at sample {killed_at}: last answer {last_old}, the new controller's first "
           f"accepted {first_new} (it started at {started}; {len(unanswered)} samples held at {TIMEOUT_S} s "
           f"each); torque step at the restart {jump:.3g} N m (bound {bound:.3g}: the undisturbed largest "
-          f"step {largest_step:.3g} + {JUMP_ALLOWANCE_NM:g}); before the kill, sample-to-sample: median "
-          f"{np.median(typical):.3g}, max {typical.max():.3g} N m; from 20 samples after the restart on: "
+          f"step {largest_step:.3g} + {JUMP_ALLOWANCE_NM:g}); restarts {restart_steps}; largest step after "
+          f"the restart (the recovery, equal to the core's) {recovery:.3g} N m; before the kill, "
+          f"sample-to-sample: median "
+          f"{np.median(typical):.3g}, max {typical.max():.3g} N m; over the last {END_SAMPLES} samples: "
           f"|y - y_d| <= {ey * 1e3:.3f} mm, |lambda - lambda_d| <= {elam:.3f} N")
     assert jump <= bound, (jump, len(unanswered))
-    assert ey < EY_BOUND_M and elam < ELAM_BOUND_N, (ey, elam)
+    assert ey < EY_END_BOUND_M and elam < ELAM_END_BOUND_N, (ey, elam)
