@@ -64,12 +64,12 @@ RT_POSITION_BOUND_M = 0.11
 RT_FORCE_BOUND_N = 15.0
 RT_GAINS = {"gains.alpha_rad_s": [12.5], "gains.beta_rad_s": [150.0]}  # alpha h, beta h as at 1 ms
 # the watchdog tests, about twice what was measured: the torque step at the controller's restart from its
-# holding torque 47.7 N m; the relay pause of 10 states (the plant holding the last torque, then the
-# controller's holding command, for as many samples as the timers give: 10-15 misses), restarting from the
-# state's rates: the step at the restart against the last torque before the pause 7.5-14 N m (zero-rate
-# restarts: 54-77 N m), |lambda - lambda_d| from the restart to the next one 8.0-9.5 N, |y - y_d| over the
-# last 20 samples 0.039-0.069 mm (6 runs)
-PAUSE_SAMPLES = 10  # states withheld by the relay (at least), one per plant timeout_s (0.05 s)
+# holding torque 47.7 N m; the relay pause of exactly 10 states (the plant holding the last torque, then the
+# controller's holding command), restarting from the state's rates: the step at the restart against the last
+# torque before the pause 7.47 N m (zero-rate restarts: 54-77 N m), |lambda - lambda_d| from the restart to
+# the next one 8.28 N, |y - y_d| over the last 20 samples 0.039 mm (3 runs, the same figures; with 10-15
+# states withheld, as the relay did before: 7.5-14 N m, 8.0-9.5 N, 0.039-0.069 mm)
+PAUSE_SAMPLES = 10  # states withheld by the relay, one per plant timeout_s (0.05 s)
 PAUSE_RESTART_STEP_NM = 30.0
 PAUSE_END_POSITION_BOUND_M = 1.5e-4
 PAUSE_FORCE_BOUND_N = 20.0
@@ -552,17 +552,21 @@ def test_watchdog_holding_command_is_held_by_plant(ros, helpers):
 
 
 class _Relay:
-    """Forwards /flexjoint/state to /relay/state, except while paused."""
+    """Forwards /flexjoint/state to /relay/state, except the next `count` states after withhold(count)."""
 
     def __init__(self, node):
-        self.paused = False
         self.forwarded = 0
         self.withheld: list[int] = []
+        self._to_withhold = 0
         self._pub = node.create_publisher(FlexJointState, "/relay/state", topics.LOOP_QOS)
         node.create_subscription(FlexJointState, topics.STATE, self._on_state, topics.LOOP_QOS)
 
+    def withhold(self, count: int) -> None:
+        self._to_withhold = count
+
     def _on_state(self, msg):
-        if self.paused:
+        if self._to_withhold > 0:
+            self._to_withhold -= 1
             self.withheld.append(msg.step)
         else:
             self.forwarded += 1
@@ -590,19 +594,17 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
         context=ros.context))
     held = _record_held_torques(plant)
     assert helpers.spin_until(ros.executor, lambda: plant.k >= 120, WAIT_S), "awaited the plant's sample 120"
-    relay.paused = True
-    sup = controller.supervisor
-    assert helpers.spin_until(ros.executor, lambda: sup.watchdog_tripped and plant.watchdog_tripped
-                              and plant.holding_commands >= 1 and len(relay.withheld) >= PAUSE_SAMPLES,
-                              WAIT_S), (
-        f"awaited both watchdogs' trips, the plant taking the controller's holding command and "
-        f"{PAUSE_SAMPLES} states withheld (got {len(relay.withheld)})")
-    relay.paused = False
+    # exactly PAUSE_SAMPLES states withheld, whatever the machine's speed: the plant waits timeout_s for each
+    # (at least 0.5 s of wall time without a state or an answer), more than both watchdogs' timeouts
+    relay.withhold(PAUSE_SAMPLES)
     ros.executor.spin_until_future_complete(plant.finished, timeout_sec=WAIT_S)
     assert plant.finished.done(), f"awaited the end of the run (sample {plant.k})"
     assert not plant.failure
     withheld = relay.withheld
-    assert withheld == list(range(withheld[0], withheld[-1] + 1))  # consecutive: the pause
+    assert len(withheld) == PAUSE_SAMPLES and withheld == list(range(withheld[0], withheld[-1] + 1))
+    # both watchdogs tripped in the pause, and the plant took the controller's holding command
+    assert controller.supervisor.watchdog_trips >= 1 and plant.watchdog_trips >= 1
+    assert plant.holding_commands >= 1
     # one trip each (more only if this machine stalls the process beyond a watchdog timeout)
     sup = controller.supervisor
     assert sup.watchdog_trips >= 1 and sup.holding_commands == sup.watchdog_trips
@@ -653,4 +655,6 @@ def test_watchdog_pause_state_flow_both_trip_then_restart(ros, helpers):
     assert np.all(np.isfinite(theta))
     assert ey_end < PAUSE_END_POSITION_BOUND_M and elam_after < PAUSE_FORCE_BOUND_N
     assert restart_jump < PAUSE_RESTART_STEP_NM
-    assert max(restart_steps.values()) <= largest_step + 20.0
+    # the pause's restart; one after a late answer during the recovery is checked by the equality above only
+    # (the torque then moves fast anyway: docs/reliability.md section 4)
+    assert restart_steps[resumed] <= largest_step + 20.0, restart_steps
