@@ -5,7 +5,10 @@ and trajectory nodes in this process (one module fixture, one run of 0.5 s = 501
 - C: SIGKILL mid-run (chunk_size_bytes 16 KiB): the file without summary reads up to its last complete chunk;
   the loss is at most one chunk of message records (16384 B / 43 B, the smallest record, a /clock message: 381
   messages; at the default 768 KiB chunk 18,289 messages, or about 620 samples of this loop at ~1.26 kB per
-  sample of its 7 per-sample topics).
+  sample of its 7 per-sample topics). The loop is paused at the kill until C's file has stopped growing (C
+  has written all it received; what it has taken but not flushed is its last chunk): a recorder still
+  working through a backlog when killed loses that backlog too, however much it is (on a loaded machine
+  580 messages once, more than a chunk), which says nothing about the file.
 - D: an output path under a regular file, started during the run: one clear stderr line, exit 2 at once.
 - E: the disk fills up mid-run (RLIMIT_FSIZE 100 kB: writes fail with EFBIG as on a full disk): one clear
   stderr line, exit 3 at once; the bag, left as after a crash, reads up to its last complete chunk.
@@ -44,6 +47,7 @@ CHUNK = 16 * 1024
 SMALLEST_RECORD = 43  # MCAP message record of a /clock message: 31 B of record header + 12 B of CDR
 FSIZE_MID_RUN = 100_000
 KILL_AT = 250
+STILL_S = 1.0  # C's file unchanged this long at the kill: it has written all it received
 WAIT_S = 60.0  # deadline of a wait on the recorders or the loop (a busy machine stalls)
 AT_ONCE_S = 20.0  # a refused start exits within this: measured ~1 s (the imports), 5-10 s on a loaded machine
 # a domain of its own (leased for the session): a killed recorder stays in the graph for its lease (20 s)
@@ -73,6 +77,19 @@ def _recorder(helpers, tmp, name, chunk=None, fsize=None, bag=None):
     files = () if fsize == 0 else (out, err)
     return SimpleNamespace(proc=proc, bag=bag, files=files, err_path=tmp / f"{name}.err",
                            started=time.monotonic(), ended=None, stderr=None)
+
+
+def _until_file_still(spin_until, folder, still_s: float, timeout_s: float) -> bool:
+    """Spin until the total size of the files in `folder` has not changed for still_s."""
+    last = [-1, time.monotonic()]
+
+    def still() -> bool:
+        size = sum(f.stat().st_size for f in folder.glob("*") if f.is_file())
+        if size != last[0]:
+            last[:] = [size, time.monotonic()]
+        return time.monotonic() - last[1] >= still_s
+
+    return spin_until(still, timeout_s)
 
 
 def _own_lines(stderr: str) -> list[str]:
@@ -121,8 +138,10 @@ def run(tmp_path_factory, helpers):
         assert spin_until(lambda: controller._torque_pub.get_subscription_count() >= 4, WAIT_S), (
             "awaited the 4 recorders' torque subscriptions")
         assert spin_until(lambda: controller.controller is not None, WAIT_S), "awaited the trajectory"
+        # timeouts long enough for the pause at C's kill: no miss, no watchdog trip
         plant = PlantNode(cli_args=args, context=context, parameter_overrides=duration + [
-            Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=5.0)])
+            Parameter("wait_for_subscribers", value=1), Parameter("timeout_s", value=WAIT_S),
+            Parameter("watchdog_timeout_s", value=WAIT_S)])
         nodes.append(plant)
         executor.add_node(plant)
         assert spin_until(lambda: plant.k >= 10, WAIT_S), "awaited the plant's sample 10"
@@ -134,8 +153,12 @@ def run(tmp_path_factory, helpers):
             executor.spin_once(timeout_sec=0.005)
             note_exits()
             if killed is None and plant.k >= KILL_AT:
+                executor.remove_node(plant)  # the loop waits: nothing new is published but the diagnostics
+                assert _until_file_still(spin_until, recs["C"].bag, STILL_S, WAIT_S), (
+                    f"awaited recorder C's bag to stop growing for {STILL_S} s")
                 recs["C"].proc.send_signal(signal.SIGKILL)
                 killed = (time.time_ns(), plant.k)
+                executor.add_node(plant)
         assert plant.finished.done(), f"awaited the end of the run for {WAIT_S} s (sample {plant.k})"
         # every message of the loop's publishers acknowledged by the live recorders (KEEP_ALL: a message is
         # acknowledged once a recorder's subscription queue holds it; on a stop signal the recorder takes
@@ -203,9 +226,9 @@ def test_recorder_crash_sigkill_mid_run_keeps_complete_chunks(run):
     kill_ns, kill_k = run.killed
     got = read_bag_unfinished(rec.bag)
     recovered = sum(len(v) for v in got.values())
-    # what the complete bag A holds up to the kill: what C had received then, give or take the last
-    # few ms of delivery
-    before = sum(1 for msgs in complete.values() for t, _ in msgs if t <= kill_ns - 20_000_000)
+    # what the complete bag A holds up to the kill: what C had received and written then (the loop paused
+    # until C's file stopped growing)
+    before = sum(1 for msgs in complete.values() for t, _ in msgs if t <= kill_ns)
     bound = CHUNK // SMALLEST_RECORD
     for topic, msgs in got.items():
         if topic in ("/flexjoint/state", "/flexjoint/torque", "/flexjoint/controller_state",
@@ -213,7 +236,7 @@ def test_recorder_crash_sigkill_mid_run_keeps_complete_chunks(run):
             steps = [m.step for _, m in msgs]
             assert steps == list(range(len(steps))), topic  # an intact prefix
     print(f"\nrecorder SIGKILLed at sample {kill_k}: {recovered} messages recovered, {before} recorded by A "
-          f"until 20 ms before the kill; bound on the loss {bound} messages ({CHUNK} B chunks)")
+          f"until the kill; bound on the loss {bound} messages ({CHUNK} B chunks)")
     assert recovered >= before - bound
     assert len(got["/flexjoint/state"]) >= 1
 
