@@ -78,7 +78,7 @@ def _reference():
                               "flexjoint_trajectory": {"duration_s": DURATION_S}})
 
 
-def _assert_bag_is_simulate(bag_dir: Path, ref, rogue: bool) -> None:
+def _assert_bag_is_simulate(bag_dir: Path, ref, rogue_sent: int = 0) -> None:
     bag = read_bag(bag_dir)
     for topic in ("/clock", "/flexjoint/state", "/joint_states", "/flexjoint/contact_wrench",
                   "/flexjoint/controller_state", "/flexjoint/reference"):
@@ -93,7 +93,11 @@ def _assert_bag_is_simulate(bag_dir: Path, ref, rogue: bool) -> None:
     rogue_torques = [t for t in torques if list(t.torque) == [900.0, 900.0, 900.0]]
     controller = sorted((t for t in torques if list(t.torque) != [900.0, 900.0, 900.0]), key=lambda t: t.step)
     np.testing.assert_array_equal(np.array([t.torque for t in controller]), ref.torque)
-    assert len(rogue_torques) == (SAMPLES if rogue else 0)
+    # every command the rogue sent is in the bag (the recorder matched its publisher before sample 0), one per
+    # state it got: the states from the one after its subscription matched the plant's writer to the last
+    assert len(rogue_torques) == rogue_sent
+    if rogue_sent:
+        assert sorted(t.step for t in rogue_torques) == list(range(SAMPLES - rogue_sent, SAMPLES))
 
 
 @needs_netns
@@ -102,7 +106,7 @@ def test_two_hosts_lockstep_equals_simulate_over_the_link(tmp_path):
     assert f"done: {SAMPLES} samples, 0 misses, 0 ignored commands, 0 refused commands" in stdout
     assert summary["equal_to_simulate_bitwise"] and summary["failures"] == []
     assert summary["shm_port_files"] == []  # no shared memory: nothing bypassed the link
-    _assert_bag_is_simulate(tmp_path / "run" / "bag", _reference(), rogue=False)
+    _assert_bag_is_simulate(tmp_path / "run" / "bag", _reference())
     link = summary["interfaces"]
     # every torque crossed the link (controller side -> robot side), every state the other way
     assert link["ctrl/link"]["tx_packets"] >= SAMPLES and link["robot/link"]["tx_packets"] >= SAMPLES
@@ -115,10 +119,11 @@ def test_two_hosts_rogue_in_a_third_namespace_is_refused(tmp_path):
     # every rogue command reached the bag; none was applied (the bag equals simulate() bit for bit, no miss);
     # the plant refused and counted each one it took before its run ended: with the loop as fast as the
     # rogue, the rogue's last few answers may arrive after that (seen: 192 of 201 refused), so the count is
-    # bounded, not exact
-    assert summary["rogue_sent"] == SAMPLES and 0 < summary["refused"] <= summary["rogue_sent"]
+    # bounded, not exact. The plant does not wait for a rogue: it answers the states from the one after its
+    # subscription matched across the link (201 of 201 in most runs, 189 once on a loaded machine)
+    assert 0 < summary["rogue_sent"] <= SAMPLES and 0 < summary["refused"] <= summary["rogue_sent"]
     assert summary["misses"] == 0 and summary["equal_to_simulate_bitwise"]
-    _assert_bag_is_simulate(tmp_path / "run" / "bag", _reference(), rogue=True)
+    _assert_bag_is_simulate(tmp_path / "run" / "bag", _reference(), summary["rogue_sent"])
     bag = read_bag(tmp_path / "run" / "bag")
     errors = [s for _, d in bag["/diagnostics"] for s in d.status
               if s.name == "flexjoint_plant" and s.level in (2, b"\x02")]  # ERROR
