@@ -31,9 +31,10 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from types import FrameType, TracebackType
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -144,10 +145,25 @@ def make_executor(context: Any, default: str = "single") -> Any:
     return SingleThreadedExecutor(context=context)
 
 
-def exit_on_config_error(node_name: str, exc: ConfigError) -> None:
-    """Print `<node>: <error>` (one line) to stderr and exit with status 2."""
+EXIT_DEADLINE_S = 5.0  # a refused process ends by then even if shutting ROS down hangs
+
+
+def exit_on_config_error(node_name: str, exc: ConfigError) -> NoReturn:
+    """Print `<node>: <error>` (one line) to stderr and end the process with status 2.
+
+    The node is gone already (its constructor destroyed it); ROS is shut down and the process ends with
+    os._exit, not through the interpreter's teardown: a soak run saw a refused controller print its line and
+    still be there 30 s later (1 of several hundred refused starts; not reproduced in 80 more). A daemon timer
+    ends the process after EXIT_DEADLINE_S should the shutdown itself hang."""
     print(f"{node_name}: {exc}", file=sys.stderr, flush=True)
-    raise SystemExit(CONFIG_ERROR_EXIT_STATUS)
+    sys.stdout.flush()
+    deadline = threading.Timer(EXIT_DEADLINE_S, os._exit, args=(CONFIG_ERROR_EXIT_STATUS,))
+    deadline.daemon = True
+    deadline.start()
+    try:
+        rclpy.try_shutdown()
+    finally:
+        os._exit(CONFIG_ERROR_EXIT_STATUS)
 
 
 def main(
