@@ -413,6 +413,8 @@ NODE_TABLES = {
     "flexjoint_controller": CONTROLLER,
     "flexjoint_trajectory": TRAJECTORY,
 }
+DECLARED_NAMES = frozenset(spec.name for table in NODE_TABLES.values() for spec in table)
+"""Every parameter name a node table declares: what a `/**` section may hold for some node."""
 
 
 def _check_number(spec: ParamSpec, name: str, v: Any) -> float:
@@ -497,8 +499,7 @@ def load_scenario_file(path: str | Path) -> dict[str, dict[str, Any]]:
     if not isinstance(doc, dict):
         raise ConfigError("params_file", str(path), "a mapping of node names to ros__parameters")
     common = (doc.get("/**") or {}).get("ros__parameters", {}) or {}
-    declared = {spec.name for table in NODE_TABLES.values() for spec in table}
-    for name in sorted(set(common) - declared):
+    for name in sorted(set(common) - DECLARED_NAMES):
         warnings.warn(f"{path}: /** parameter {name} is declared by no node table of the simulation "
                       "(a typing error, or a node-only parameter): ignored", UserWarning, stacklevel=2)
     out: dict[str, dict[str, Any]] = {}

@@ -153,8 +153,8 @@ def exit_on_config_error(node_name: str, exc: ConfigError) -> NoReturn:
 
     The node is gone already (its constructor destroyed it); ROS is shut down and the process ends with
     os._exit, not through the interpreter's teardown: a soak run saw a refused controller print its line and
-    still be there 30 s later (1 of several hundred refused starts; not reproduced in 80 more). A daemon timer
-    ends the process after EXIT_DEADLINE_S should the shutdown itself hang."""
+    still be there 30 s later (1 of several hundred refused starts; not reproduced in 104 more). A daemon
+    timer ends the process after EXIT_DEADLINE_S should the shutdown itself hang."""
     print(f"{node_name}: {exc}", file=sys.stderr, flush=True)
     sys.stdout.flush()
     deadline = threading.Timer(EXIT_DEADLINE_S, os._exit, args=(CONFIG_ERROR_EXIT_STATUS,))

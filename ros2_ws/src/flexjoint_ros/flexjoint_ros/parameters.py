@@ -168,16 +168,15 @@ def ignored_overrides(node: Node) -> tuple[str, ...]:
 
     A name of another node's core table is not counted: a `/**` section holds the parameters of every node.
     """
-    shared = {spec.name for table in parameters.NODE_TABLES.values() for spec in table}
     overrides = getattr(node, "_parameter_overrides", {})
-    return tuple(sorted(name for name in overrides if not node.has_parameter(name) and name not in shared
-                        and not name.startswith("qos_overrides.")))
+    return tuple(sorted(name for name in overrides if not node.has_parameter(name)
+                        and name not in parameters.DECLARED_NAMES and not name.startswith("qos_overrides.")))
 
 
 def warn_ignored_overrides(node: Node) -> tuple[str, ...]:
     """Log one WARN per ignored_overrides() name, with the closest declared name; returns the names."""
     names = ignored_overrides(node)
-    declared = [name for name in getattr(node, "_parameters", {})]
+    declared = list(getattr(node, "_parameters", {}))
     for name in names:
         close = difflib.get_close_matches(name, declared, n=1)
         hint = f"; did you mean {close[0]}?" if close else ""
