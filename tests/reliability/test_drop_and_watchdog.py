@@ -4,7 +4,8 @@ Lost states: the plant's fault injection (fault.drop_state_probability = 0.01, f
 /flexjoint/state messages. Lockstep: the plant's timeout holds the last torque over the lost sample and counts
 a miss; the controller sees the sample index jump k -> k + 2 and restarts bumplessly from the state it has
 (`bumpless.restart_point` with the held torque the state reports). Each run is checked exactly against
-`emulate` (the same operations in the core) under the torques the plant node held, recorded, so that a
+`emulate` (the core plant and the node's own decisions, a core LoopSupervisor, offered the states the
+controller got) under the torques the plant node held, recorded, so that a
 stall of this process (an answer after timeout_s, a late realtime tick) changes what is compared, never
 whether the comparison holds; the bounds are asserted on the emulation of the losses alone, which the run is
 when nothing else was late. Realtime: the plant's timer holds the latest torque; the same restarts.
@@ -18,6 +19,7 @@ relay between plant and controller.
 from __future__ import annotations
 
 import gc
+import math
 import re
 
 import numpy as np
@@ -29,12 +31,15 @@ from sensor_msgs.msg import JointState
 
 from flexjoint_controller.controller_node import ControllerNode
 from flexjoint_controller.trajectory_node import TrajectoryNode
-from flexjoint_core.assembly import build_controller, build_plant, build_trajectory
-from flexjoint_core.bumpless import restart_point
-from flexjoint_core.exceptions import ConfigError, ConvergenceError
+from flexjoint_core.assembly import (
+    build_controller,
+    build_controller_parts,
+    build_plant,
+    build_supervisor,
+    build_trajectory,
+)
 from flexjoint_core.plant import PlantState
 from flexjoint_core.simulation import load_params, simulate
-from flexjoint_core.supervision import NOT_APPLIED_TOLERANCE
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.plant_node import PlantNode
 from flexjoint_ros import conversions, topics
@@ -76,15 +81,13 @@ PAUSE_FORCE_BOUND_N = 20.0
 
 
 def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_last=False, restarts=None):
-    """The loop with the states of `drops` lost, in the core, the controller doing what the node does: it
-    answers every state it gets; it restarts (`bumpless.restart_point` from the state and the held torque
-    the state reports; at k = 0 from rest) at the first state, after a gap, and at a state whose reported
-    held torque is not its last answer (`torque not applied`: a late answer); a failed step is answered with
-    the holding torque -K (theta - psi), a failed restart retried at the next state. The plant holds over
-    sample k `held[k]` if given (what the plant node really held, late answers and holding commands
-    included; the run then has len(held) samples), else the answer to k, or the last torque over a lost
-    sample (lockstep); each state reports the torque held over the period before it.
-    `restarts`: the samples at which the node restarted, if known (e.g. after its watchdog), instead.
+    """The loop with the states of `drops` lost, in the core: the core plant (as the plant node steps it) and
+    the controller node's own decisions, a `LoopSupervisor` (assembly.build_supervisor, as the node builds
+    it) offered every state that was not lost, each reporting the torque held over the period before it.
+    The plant holds over sample k `held[k]` if given (what the plant node really held, late answers and
+    holding commands included; the run then has len(held) samples), else the answer to k, or the last torque
+    over a lost sample (lockstep). `restarts`: samples at which the node's watchdog may have tripped before
+    the state (the supervisor's watchdog is tripped there; a restart it would make anyway is the same).
     Returns theta, theta_dot, lambda, the torque held, the controller's answer (NaN where none), y per
     sample, and `diverged`: a plant step failed as the plant node's does (with step_after_last, the step
     after the last sample too)."""
@@ -94,12 +97,15 @@ def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_
     params = load_params("ideal", ov)
     pp, cp, tp = params["flexjoint_plant"], params["flexjoint_controller"], params["flexjoint_trajectory"]
     setup = build_plant(pp)
-    ctl = build_controller(cp, build_trajectory(tp))
+    parts = build_controller_parts(cp)
+    sup = build_supervisor(cp, parts, watchdog_timeout_s=1.0)  # tripped only where `restarts` says
+    sup.offer_trajectory(build_trajectory(tp), 0.0)
+    ctl = build_controller(cp, build_trajectory(tp), parts)  # for y only
     plant, s, h = setup.plant, setup.state0, pp["h_s"]
     n_samples = int(round(duration_s / h)) + 1 if held is None else len(held)
     last_torque = reported = setup.robot.K * (s.psi - s.theta)  # the static torque the plant starts with
     out = {"theta": [], "theta_dot": [], "lam": [], "torque": [], "answer": [], "y": []}
-    last, last_sent, need_reset, diverged = -1, None, True, False
+    diverged = False
     lam = plant.contact_force(s)
     for k in range(n_samples):
         out["theta"].append(s.theta)
@@ -108,29 +114,12 @@ def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_
         out["y"].append(ctl.motion_coordinates(s.theta, s.theta_dot, k * h)[0])
         answer = np.full(setup.robot.n, np.nan)
         if k not in drops:
-            if restarts is not None:
-                need_reset = need_reset or k in restarts
-            elif last >= 0 and not need_reset:
-                scale = max(1.0, float(np.abs(last_sent).max()))
-                not_applied = float(np.abs(reported - last_sent).max()) > NOT_APPLIED_TOLERANCE * scale
-                need_reset = k > last + 1 or not_applied
-            last = k
-            try:
-                if need_reset:
-                    if k == 0:
-                        ctl.reset(0.0, s.theta, s.theta_dot, lam)
-                    else:
-                        point = restart_point(ctl, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam,
-                                              reported)
-                        ctl.reset(k * h, s.theta, s.theta_dot, lam, point.y_ddot, point.y_dddot,
-                                  point.lambda_dot)
-                    need_reset = False
-                answer = ctl.step(k, k * h, s.theta, s.theta_dot, s.psi, s.psi_dot, lam).torque
-                if not np.all(np.isfinite(answer)):
-                    raise ValueError("non-finite torque")
-            except (ConvergenceError, ConfigError, ValueError):
-                answer = ctl.model.K * (s.psi - s.theta)  # the node's holding torque
-            last_torque = last_sent = answer
+            if restarts is not None and k in restarts:
+                sup.check_watchdog(math.inf, state_publisher_matched=False)
+            command = sup.offer_state(k, int(round(k * h * 1e9)), s.theta, s.theta_dot, s.psi, s.psi_dot, lam,
+                                      k * h, np.asarray(reported)).command
+            assert command is not None, f"the core supervisor did not answer sample {k}"
+            answer = last_torque = np.array(command.torque)
         torque = last_torque if held is None else held[k]
         out["answer"].append(answer)
         out["torque"].append(torque)

@@ -35,7 +35,6 @@ from flexjoint_bag.ros_domain import lease_domains
 from flexjoint_core import assembly
 from flexjoint_core.assembly import build_controller, build_trajectory
 from flexjoint_core.simulation import load_params, scenario_path, simulate
-from flexjoint_core.supervision import LoopSupervisor, SupervisorConfig
 from flexjoint_plant.plant_node import PlantNode
 
 DURATION_S = 0.4
@@ -76,11 +75,8 @@ def _core_answers(published, applied, started, n) -> dict[int, np.ndarray]:
     published from sample `started` on, each reporting the torque the plant held before it."""
     params = load_params("ideal")
     cp = params["flexjoint_controller"]
-    parts = assembly.build_controller_parts(cp)
-    config = SupervisorConfig(h_s=cp["h_s"], n=parts.model.n, m=parts.constraint.m,
-                              stiffness_n_m_per_rad=np.array(parts.model.K), force_source=cp["force_source"],
-                              watchdog_timeout_s=2.0)  # not consulted: the core is given no wall time
-    sup = LoopSupervisor(config, lambda t: assembly.build_controller(cp, t, parts))
+    # the watchdog is not consulted: the core is given no wall time
+    sup = assembly.build_supervisor(cp, assembly.build_controller_parts(cp), watchdog_timeout_s=2.0)
     traj = build_trajectory(load_params("ideal", {"flexjoint_trajectory": {"duration_s": DURATION_S}})[
         "flexjoint_trajectory"])
     sup.offer_trajectory(traj, 0.0)

@@ -1,7 +1,8 @@
 """A parameter set for a node that no flexjoint node declares (a typing error in a params file or a `-p`)
 is not used; rclpy would ignore it without a word. Each node logs one WARN naming it and the closest
 declared name (`flexjoint_ros.parameters.warn_ignored_overrides`) and keeps them in `ignored_parameters`.
-A parameter of another node's table is not counted (a `/**` section holds every node's parameters)."""
+A parameter of another node's table (a core table or a node-only one of flexjoint_ros.node_parameters) is not
+counted: a `/**` section holds every node's parameters."""
 
 from __future__ import annotations
 
@@ -23,6 +24,10 @@ OVERRIDES = [
     Parameter("gains.alpa_rad_s", value=[50.0]),  # a typing error
     Parameter("trajectory.force_n", value=40.0),  # the trajectory node's
     Parameter("substeps", value=4),  # the plant's
+    Parameter("fault.seed", value=3),  # the plant node's own (flexjoint_ros.node_parameters.PLANT_NODE)
+    Parameter("trajectory.segments_path", value=""),  # the trajectory node's own
+    Parameter("autostart", value=True),  # the controller node's own
+    Parameter("port", value=8765),  # the live view node's own
     Parameter("use_sim_time", value=False),  # rclpy's
 ]
 

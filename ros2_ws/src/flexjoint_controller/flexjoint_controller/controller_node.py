@@ -12,7 +12,8 @@ per 100 samples, on every level change and on every fault).
 
 Lifecycle (lifecycle_msgs services /flexjoint_controller/get_state, change_state; `ros2 lifecycle`):
 - configure: declares and validates the parameters (flexjoint_core.parameters.CONTROLLER plus
-  node_parameters.CONTROLLER_NODE, read-only), builds the controller's robot model, surface and gains once,
+  flexjoint_ros.node_parameters.CONTROLLER_NODE, read-only), builds the controller's robot model, surface and
+  gains once,
   checks them by building a controller for a placeholder trajectory and resetting it at the initial pose,
   creates the publishers, subscriptions and the watchdog timer. A refused parameter fails the transition
   with one error line naming it (the node stays unconfigured). A trajectory message (received in any state
@@ -41,11 +42,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from flexjoint_controller.node_parameters import AUTOSTART, CONTROLLER_NODE
 from flexjoint_core import assembly, parameters
 from flexjoint_core.compiled import AnyController
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_core.supervision import LoopSupervisor, SupervisorConfig
+from flexjoint_core.supervision import LoopSupervisor
 from flexjoint_core.supervision_outcome import CommandMode, Outcome
 from flexjoint_core.trajectory import (
     FORCE_ORDER,
@@ -58,6 +58,7 @@ from flexjoint_core.trajectory import (
 from flexjoint_msgs.msg import ControllerState, FlexJointState, HybridReference, TorqueCommand
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, diagnostics, node_main, topics
+from flexjoint_ros.node_parameters import AUTOSTART, CONTROLLER_NODE
 from flexjoint_ros.parameters import (
     build_robot,
     declare_and_validate,
@@ -175,19 +176,9 @@ class ControllerNode(LifecycleNode):
         except ConfigError as exc:
             pose_deg = np.degrees(parts.theta0).round(6).tolist()
             raise ConfigError("initial_pose_deg", pose_deg, f"a regular pose ({exc.accepted})") from None
-        config = SupervisorConfig(
-            h_s=p["h_s"],
-            n=model.n,
-            m=parts.constraint.m,
-            stiffness_n_m_per_rad=np.array(model.K),
-            force_source=p["force_source"],
-            watchdog_timeout_s=p["watchdog_timeout_s"],
+        self.supervisor = assembly.build_supervisor(  # the models of this configure
+            p, parts, p["watchdog_timeout_s"], self._torque_heard, active=False
         )
-
-        def build_controller(trajectory: HybridTrajectory) -> AnyController:
-            return assembly.build_controller(p, trajectory, parts)  # the models of this configure
-
-        self.supervisor = LoopSupervisor(config, build_controller, self._torque_heard, active=False)
         self._torque_msg = TorqueCommand()
         self._cs_msg = ControllerState()
         self._ref_msg = HybridReference()

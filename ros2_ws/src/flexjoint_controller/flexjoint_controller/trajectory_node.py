@@ -8,7 +8,7 @@ initial pose, so the node builds the robot and the surface (the COMMON parameter
 initial_pose_deg, constraint.*, task.*) as the plant does; a bad one exits 2 naming it. It is not on
 the loop: the controller, which holds this trajectory, publishes /flexjoint/reference per sample (so no
 third process reacts to every state). Parameters:
-flexjoint_core.parameters.TRAJECTORY plus node_parameters.TRAJECTORY_NODE:
+flexjoint_core.parameters.TRAJECTORY plus flexjoint_ros.node_parameters.TRAJECTORY_NODE:
 `trajectory.segments_path`, a YAML file of segments (flexjoint_core.trajectory_file schema:
 `motion:` and `force:` lists of `{name, segments: [{kind: constant|cycloidal, start_time_s, duration_s,
 start_value, end_value}, ...]}`) instead of trajectory.kind. A bad file (missing, not YAML, overlapping,
@@ -23,7 +23,6 @@ from typing import Any
 import yaml
 from rclpy.node import Node
 
-from flexjoint_controller.node_parameters import TRAJECTORY_NODE
 from flexjoint_core import parameters
 from flexjoint_core.assembly import build_trajectory_at_pose
 from flexjoint_core.exceptions import ConfigError
@@ -31,6 +30,7 @@ from flexjoint_core.trajectory import HybridTrajectory
 from flexjoint_core.trajectory_file import trajectory_from_dict
 from flexjoint_msgs.msg import HybridTrajectory as HybridTrajectoryMsg
 from flexjoint_ros import conversions, node_main, topics
+from flexjoint_ros.node_parameters import TRAJECTORY_NODE
 from flexjoint_ros.parameters import (
     build_robot,
     declare_and_validate,

@@ -1,4 +1,5 @@
-"""Build the core objects (robot models, surface, trajectory, plant, controller) from validated parameters.
+"""Build the core objects (robot models, surface, trajectory, plant, controller, the controller's loop
+supervisor) from validated parameters.
 
 Used by the ROS nodes at configure time and by the in-process simulation, so both build exactly the same
 objects from the same parameter file.
@@ -7,6 +8,7 @@ objects from the same parameter file.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .compiled import CompiledController, make_controller
+from .compiled import AnyController, CompiledController, make_controller
 from .compiled_plant import make_plant
 from .controller import ControllerConfig, ForceSource, ImplicitInverseDynamicsController
 from .exceptions import ConfigError
@@ -22,6 +24,7 @@ from .gains import Gains
 from .plant import FlexJointPlant, PlantState, static_equilibrium
 from .robot_files import resolve_robot_file
 from .robot_model import RobotModel, load_robot
+from .supervision import LoopSupervisor, SupervisorConfig
 from .surface_assembly import SURFACE_TOLERANCE_M, build_constraint, build_task, check_start, tangent_basis
 from .surfaces import MapTerms
 from .trajectory import HybridTrajectory, paper_trajectory
@@ -38,6 +41,7 @@ __all__ = [
     "build_gains",
     "build_plant",
     "build_robot",
+    "build_supervisor",
     "build_surface",
     "build_trajectory",
     "build_trajectory_at_pose",
@@ -299,3 +303,29 @@ def build_controller(
     parts = build_controller_parts(params) if parts is None else parts
     p = parts
     return make_controller(p.model, p.constraint, p.task, trajectory, p.config, params["implementation"])
+
+
+def build_supervisor(
+    params: dict[str, Any],
+    parts: ControllerParts,
+    watchdog_timeout_s: float,
+    torque_heard: Callable[[], bool] = lambda: True,
+    *,
+    active: bool = True,
+) -> LoopSupervisor:
+    """The controller's per-sample decisions (supervision.LoopSupervisor) for the controller `params` with the
+    models of `parts` (build_controller_parts): each trajectory it is offered gets build_controller(params,
+    trajectory, parts). The controller node's, and the tests' emulations of it."""
+    config = SupervisorConfig(
+        h_s=params["h_s"],
+        n=parts.model.n,
+        m=parts.constraint.m,
+        stiffness_n_m_per_rad=np.array(parts.model.K),
+        force_source=params["force_source"],
+        watchdog_timeout_s=watchdog_timeout_s,
+    )
+
+    def controller_for(trajectory: HybridTrajectory) -> AnyController:
+        return build_controller(params, trajectory, parts)
+
+    return LoopSupervisor(config, controller_for, torque_heard, active=active)

@@ -39,10 +39,10 @@ from rclpy.serialization import deserialize_message
 
 from flexjoint_core import assembly, parameters
 from flexjoint_core.exceptions import ConfigError
-from flexjoint_core.parameters import ParamSpec
 from flexjoint_live import project
 from flexjoint_live.live_server import LiveServer, start_live_server
 from flexjoint_live.scene import SceneBuilder, SceneStyle
+from flexjoint_ros.node_parameters import LIVE_NODE
 
 __all__ = ["NODE_NAME", "SCENE_TOPIC", "LIVE_NODE", "LiveNode", "ros2msg_schema", "main"]
 
@@ -50,23 +50,6 @@ NODE_NAME = "flexjoint_live"
 SCENE_TOPIC = "/flexjoint/scene"
 SUBSCRIPTION_DEPTH = 1000  # samples a busy live node may lag before the oldest are dropped (1 s at 1 kHz)
 
-LIVE_NODE = (
-    ParamSpec("host", "127.0.0.1", "address the WebSocket server binds to"),
-    ParamSpec("port", 8765, "TCP port of the WebSocket server; 0: any free port", lo=0, hi=65535),
-    ParamSpec(
-        "scene_rate_hz", 30.0, "3D scene updates per second of wall time (of the latest state) [Hz]",
-        lo=0.0, lo_open=True, hi=1000.0,
-    ),
-    ParamSpec(
-        "force_arrow_m_per_n", 0.004, "length of the contact force arrow per newton [m/N]",
-        lo=0.0, lo_open=True, hi=1.0,
-    ),
-    ParamSpec(
-        "message_backlog", 8192, "messages buffered per WebSocket client before the oldest are dropped",
-        lo=16, hi=1_000_000,
-    ),
-)
-"""Parameters of the live node beyond flexjoint_core.parameters.COMMON (robot, pose, constraint, h_s)."""
 
 
 def ros2msg_schema(msg_type: type) -> foxglove.Schema:

@@ -100,8 +100,8 @@ from flexjoint_core.plant_engine import build_sampled_plant
 from flexjoint_core.torque_path import LoopLatency, TorquePathFault
 from flexjoint_msgs.msg import FlexJointState, TorqueCommand
 from flexjoint_plant.pairing import TorqueInput
-from flexjoint_plant.plant_parameters import PLANT_NODE
 from flexjoint_ros import conversions, diagnostics, node_main, topics
+from flexjoint_ros.node_parameters import PLANT_NODE
 from flexjoint_ros.parameters import (
     build_robot,
     declare_and_validate,

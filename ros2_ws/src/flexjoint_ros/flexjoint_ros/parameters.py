@@ -10,9 +10,9 @@ A value refused by rclpy (wrong type, out of range) or by `validate` raises the 
 on stderr and exit status 2.
 
 Node-only parameters (watchdogs, fault injection, a segments file, autostart) are ROS-shell concerns the
-in-process simulation does not read; each node package holds its own table (flexjoint_plant.plant_parameters,
-flexjoint_controller.node_parameters) and a node declares its core table plus its node table. They are not in
-the scenario files (flexjoint_core.simulation.load_params would refuse them).
+in-process simulation does not read; their tables are in flexjoint_ros.node_parameters (one module, so that
+every node knows every name some node declares) and a node declares its core table plus its node table. They
+are not in the scenario files (flexjoint_core.simulation.load_params would refuse them).
 
 Errors of the core's builders name the core's fields (load_robot: `urdf_path`, `flexibility_yaml_path`,
 `joints.joint1.stiffness_n_m_per_rad`, ...); `robot_config_error` and `node_config_error` rename them to
@@ -32,6 +32,7 @@ from rclpy.node import Node
 from flexjoint_core import assembly, parameters
 from flexjoint_core.exceptions import ConfigError
 from flexjoint_core.robot_model import RobotModel
+from flexjoint_ros.node_parameters import NODE_ONLY_NAMES
 
 _INT64_MAX = 2**63 - 1
 
@@ -164,13 +165,15 @@ def declare_and_validate(node: Node, table: tuple[parameters.ParamSpec, ...]) ->
 
 def ignored_overrides(node: Node) -> tuple[str, ...]:
     """Names set for this node (params file, `-p`, parameter_overrides) that it does not declare and that no
-    table of flexjoint_core.parameters declares: typing errors, which rclpy ignores without a word.
+    flexjoint node declares (flexjoint_core.parameters' tables, node_parameters' node-only ones): typing
+    errors, which rclpy ignores without a word.
 
-    A name of another node's core table is not counted: a `/**` section holds the parameters of every node.
+    A name of another node's table is not counted: a `/**` section holds the parameters of every node.
     """
     overrides = getattr(node, "_parameter_overrides", {})
+    known = parameters.DECLARED_NAMES | NODE_ONLY_NAMES
     return tuple(sorted(name for name in overrides if not node.has_parameter(name)
-                        and name not in parameters.DECLARED_NAMES and not name.startswith("qos_overrides.")))
+                        and name not in known and not name.startswith("qos_overrides.")))
 
 
 def warn_ignored_overrides(node: Node) -> tuple[str, ...]:

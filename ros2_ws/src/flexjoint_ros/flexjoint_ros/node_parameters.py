@@ -1,5 +1,11 @@
-"""Parameters of the plant node beyond flexjoint_core.parameters.PLANT (ROS-shell concerns the in-process
-simulation does not read, so they are not in the scenario files)."""
+"""Parameters of the flexjoint nodes beyond the core's tables (flexjoint_core.parameters PLANT, CONTROLLER,
+TRAJECTORY, COMMON): ROS-shell concerns (watchdogs, fault injection, pairing, start conditions, the live
+view's server) that the in-process simulation does not read, so they are not in the scenario files.
+
+All in one place so that every node knows every name some flexjoint node declares (NODE_ONLY_NAMES): such a
+name placed in a `/**` section is no typing error for the nodes that do not declare it
+(flexjoint_ros.parameters.ignored_overrides).
+"""
 
 from __future__ import annotations
 
@@ -95,3 +101,62 @@ PLANT_NODE = (
     ),
 )
 """Parameters of the plant node beyond flexjoint_core.parameters.PLANT."""
+
+
+AUTOSTART = ParamSpec(
+    "autostart",
+    True,
+    "lifecycle: configure and activate at start (a refused parameter then exits 2); false: stay "
+    "unconfigured until `ros2 lifecycle set /flexjoint_controller configure` (and `activate`)",
+)
+"""Declared at construction, before configure (it decides whether the node configures itself)."""
+
+CONTROLLER_NODE = (
+    ParamSpec(
+        "watchdog_timeout_s",
+        2.0,
+        "no valid state for this long [s] (once one arrived): ERROR on /diagnostics and one holding command "
+        "T = -K (theta - psi) of the last state; the next state restarts the controller bumplessly",
+        lo=0.0,
+        lo_open=True,
+        hi=3600.0,
+    ),
+)
+"""Parameters of the controller node beyond flexjoint_core.parameters.CONTROLLER (declared at configure)."""
+
+TRAJECTORY_NODE = (
+    ParamSpec(
+        "trajectory.segments_path",
+        "",
+        "YAML file with the trajectory's segments (flexjoint_core.trajectory_file schema); "
+        "empty: trajectory.kind and its parameters",
+    ),
+)
+"""Parameters of the trajectory node beyond flexjoint_core.parameters.TRAJECTORY."""
+
+
+LIVE_NODE = (
+    ParamSpec("host", "127.0.0.1", "address the WebSocket server binds to"),
+    ParamSpec("port", 8765, "TCP port of the WebSocket server; 0: any free port", lo=0, hi=65535),
+    ParamSpec(
+        "scene_rate_hz", 30.0, "3D scene updates per second of wall time (of the latest state) [Hz]",
+        lo=0.0, lo_open=True, hi=1000.0,
+    ),
+    ParamSpec(
+        "force_arrow_m_per_n", 0.004, "length of the contact force arrow per newton [m/N]",
+        lo=0.0, lo_open=True, hi=1.0,
+    ),
+    ParamSpec(
+        "message_backlog", 8192, "messages buffered per WebSocket client before the oldest are dropped",
+        lo=16, hi=1_000_000,
+    ),
+)
+"""Parameters of the live node beyond flexjoint_core.parameters.COMMON (robot, pose, constraint, h_s)."""
+
+
+NODE_ONLY_NAMES = frozenset(
+    spec.name
+    for table in (PLANT_NODE, (AUTOSTART,), CONTROLLER_NODE, TRAJECTORY_NODE, LIVE_NODE)
+    for spec in table
+)
+"""Every name a node-only table declares."""
