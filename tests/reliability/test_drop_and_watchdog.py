@@ -100,7 +100,8 @@ def emulate(drops, duration_s=DURATION_S, overrides=None, held=None, step_after_
     parts = build_controller_parts(cp)
     sup = build_supervisor(cp, parts, watchdog_timeout_s=1.0)  # tripped only where `restarts` says
     sup.offer_trajectory(build_trajectory(tp), 0.0)
-    ctl = build_controller(cp, build_trajectory(tp), parts)  # for y only
+    # y only, on a controller of its own: motion_coordinates writes the controller's map buffers
+    ctl = build_controller(cp, build_trajectory(tp), parts)
     plant, s, h = setup.plant, setup.state0, pp["h_s"]
     n_samples = int(round(duration_s / h)) + 1 if held is None else len(held)
     last_torque = reported = setup.robot.K * (s.psi - s.theta)  # the static torque the plant starts with

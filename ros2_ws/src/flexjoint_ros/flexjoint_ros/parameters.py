@@ -163,6 +163,9 @@ def declare_and_validate(node: Node, table: tuple[parameters.ParamSpec, ...]) ->
     return parameters.validate(table, values)
 
 
+_ANY_NODE_NAMES = parameters.DECLARED_NAMES | NODE_ONLY_NAMES  # every name some flexjoint node declares
+
+
 def ignored_overrides(node: Node) -> tuple[str, ...]:
     """Names set for this node (params file, `-p`, parameter_overrides) that it does not declare and that no
     flexjoint node declares (flexjoint_core.parameters' tables, node_parameters' node-only ones): typing
@@ -171,9 +174,8 @@ def ignored_overrides(node: Node) -> tuple[str, ...]:
     A name of another node's table is not counted: a `/**` section holds the parameters of every node.
     """
     overrides = getattr(node, "_parameter_overrides", {})
-    known = parameters.DECLARED_NAMES | NODE_ONLY_NAMES
     return tuple(sorted(name for name in overrides if not node.has_parameter(name)
-                        and name not in known and not name.startswith("qos_overrides.")))
+                        and name not in _ANY_NODE_NAMES and not name.startswith("qos_overrides.")))
 
 
 def warn_ignored_overrides(node: Node) -> tuple[str, ...]:
